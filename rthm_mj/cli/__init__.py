@@ -1,0 +1,54 @@
+"""The ``rthm`` command line. Each sub-command lives in its own module ``rthm_mj/cli/<name>.py``
+that defines ``register(subparsers)``; heavy imports stay inside the command's function so that
+``rthm --help`` is fast."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+from rthm_mj import __version__
+from rthm_mj.errors import RthmError
+
+# Order shown in ``rthm --help``. A module that does not exist yet is skipped.
+SUBCOMMANDS = ("run", "table", "identify", "study", "sweep", "modal", "model", "bem", "wind")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="rthm",
+        description="Virtual real-time hybrid model tests of a 1:90 NREL 5 MW monopile turbine.",
+    )
+    parser.add_argument("--version", action="version", version=f"rthm-mj {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in SUBCOMMANDS:
+        try:
+            mod = importlib.import_module(f"rthm_mj.cli.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"rthm_mj.cli.{name}":
+                continue
+            raise
+        mod.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        rc = args.func(args)
+    except (RthmError, ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        if os.environ.get("RTHM_DEBUG"):
+            raise
+        print(f"rthm {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"rthm {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return int(rc or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

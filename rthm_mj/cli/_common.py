@@ -1,0 +1,53 @@
+"""Small helpers shared by the sub-commands: argument types with range checks, JSON output."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+
+def _number(kind, name: str, lo: float | None, hi: float | None, lo_open: bool, hi_open: bool):
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a {kind.__name__}, got {text!r}") from None
+        bad = not math.isfinite(value)
+        if lo is not None:
+            bad |= value <= lo if lo_open else value < lo
+        if hi is not None:
+            bad |= value >= hi if hi_open else value > hi
+        if bad:
+            left = "(" if lo_open else "["
+            right = ")" if hi_open else "]"
+            rng = f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
+            raise argparse.ArgumentTypeError(f"{name} must be in {rng}, got {text}")
+        return value
+
+    return parse
+
+
+def int_in(name: str, lo=None, hi=None):
+    """argparse type: an integer in [lo, hi]."""
+    return _number(int, name, lo, hi, False, False)
+
+
+def float_in(name: str, lo=None, hi=None, lo_open=False, hi_open=False):
+    """argparse type: a finite float in the given (open or closed) range."""
+    return _number(float, name, lo, hi, lo_open, hi_open)
+
+
+def _jsonable(obj: Any):
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def print_json(data: dict) -> None:
+    json.dump(data, sys.stdout, indent=2, default=_jsonable, allow_nan=False)
+    sys.stdout.write("\n")
