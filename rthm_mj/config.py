@@ -1,0 +1,164 @@
+"""Configuration of a virtual RTHM test, validated once into a frozen dataclass.
+
+A test is read from the built-in load cases (paper Table 5, ``rthm_mj.loadcases``) or from a TOML file
+(``load_config``). Every field carries its unit in its name; bad fields raise ``ConfigError`` naming the field and
+its allowed range. Scales: wind, duration and the rotor are full scale; delays, noise, limits and ``dt_exchange_s``
+are model scale (what the lab's loading system and sensors see).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+from rthm_mj.errors import ConfigError
+
+COMPENSATORS = ("none", "poly2", "poly3", "adaptive", "adaptive-paper", "atsc")
+TOWER_VARIANTS = ("design", "as-built")
+
+
+def _check_range(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{name} must be a number, got {value!r}")
+    v = float(value)
+    bad = not math.isfinite(v)
+    if lo is not None:
+        bad |= v <= lo if lo_open else v < lo
+    if hi is not None:
+        bad |= v >= hi if hi_open else v > hi
+    if bad:
+        rng = f"{'(' if lo_open else '['}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{')' if hi_open else ']'}"
+        raise ConfigError(f"{name} must be in {rng}, got {value!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class TestConfig:
+    """One virtual RTHM test (and its reference simulation)."""
+
+    __test__ = False  # not a pytest test class
+
+    name: str = "custom"
+    # wind (full scale): either a Kaimal field from mean/TI/seed or a TurbSim .bts file
+    wind_mps: float = 11.4
+    ti_percent: float = 17.0
+    bts_file: str | None = None
+    shear_exponent: float = 0.2
+    seed: int = 1
+    duration_full_s: float = 380.0
+    # rotor
+    pitch_control: bool = True
+    # compensator
+    compensator: str = "adaptive"
+    compensator_params: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    # loading system and sensors (model scale); None = the tower model's defaults
+    transport_delay_s: float | None = None
+    force_lag_s: float | None = None
+    force_noise_N: float = 0.002
+    disp_noise_m: float = 2e-6
+    force_limit_N: float = 10.0
+    stroke_limit_m: float = 0.05
+    # tower variants: the test's physical tower and the reference's
+    tower: str = "design"
+    reference_tower: str = "design"
+    segments: int = 10
+    dt_exchange_s: float = 0.01
+    # identification before the test (starts the adaptive compensator, eqs. 9-11), model-scale seconds
+    identification_s: float = 10.0
+    # metrics skip the start-up transient of the rotor and the tower (full-scale seconds)
+    metrics_skip_full_s: float = 20.0
+
+    def __post_init__(self):
+        if self.bts_file is None:
+            _check_range("wind_mps", self.wind_mps, 3.0, 30.0)
+            _check_range("ti_percent", self.ti_percent, 0.0, 100.0, lo_open=True)
+        _check_range("shear_exponent", self.shear_exponent, 0.0, 1.0)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
+        _check_range("duration_full_s", self.duration_full_s, 1.0, 36000.0)
+        if not isinstance(self.pitch_control, bool):
+            raise ConfigError(f"pitch_control must be true or false, got {self.pitch_control!r}")
+        if self.compensator not in COMPENSATORS:
+            raise ConfigError(f"compensator must be one of {', '.join(COMPENSATORS)}, got {self.compensator!r}")
+        if not isinstance(self.compensator_params, Mapping):
+            raise ConfigError("compensator_params must be a table of parameter = value")
+        object.__setattr__(self, "compensator_params", MappingProxyType(dict(self.compensator_params)))
+        if self.transport_delay_s is not None:
+            _check_range("transport_delay_s", self.transport_delay_s, 0.0, 0.2)
+        if self.force_lag_s is not None:
+            _check_range("force_lag_s", self.force_lag_s, 0.0, 0.2)
+        _check_range("force_noise_N", self.force_noise_N, 0.0, 1.0)
+        _check_range("disp_noise_m", self.disp_noise_m, 0.0, 0.01)
+        _check_range("force_limit_N", self.force_limit_N, 0.0, 1000.0, lo_open=True)
+        _check_range("stroke_limit_m", self.stroke_limit_m, 0.0, 1.0, lo_open=True)
+        for name in ("tower", "reference_tower"):
+            if getattr(self, name) not in TOWER_VARIANTS:
+                raise ConfigError(f"{name} must be one of {', '.join(TOWER_VARIANTS)}, got {getattr(self, name)!r}")
+        if isinstance(self.segments, bool) or not isinstance(self.segments, int) or not 2 <= self.segments <= 60:
+            raise ConfigError(f"segments must be an integer in [2, 60], got {self.segments!r}")
+        _check_range("dt_exchange_s", self.dt_exchange_s, 0.0005, 0.1)
+        _check_range("identification_s", self.identification_s, 1.0, 600.0)
+        _check_range("metrics_skip_full_s", self.metrics_skip_full_s, 0.0, 0.5 * self.duration_full_s)
+
+    def replace(self, **changes) -> "TestConfig":
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["compensator_params"] = dict(self.compensator_params)
+        return d
+
+
+FIELDS = {f.name for f in dataclasses.fields(TestConfig)}
+
+
+def config_from_mapping(data: Mapping[str, Any], base: TestConfig | None = None, source: str = "config") -> TestConfig:
+    """Build a TestConfig from a mapping (e.g. a parsed TOML table), on top of ``base``.
+
+    ``lc = N`` starts from the built-in load case N; unknown keys are an error naming them.
+    """
+    from rthm_mj.loadcases import load_case  # local: loadcases imports this module
+
+    data = dict(data)
+    if "lc" in data:
+        base = load_case(data.pop("lc"))
+    base = base or TestConfig()
+    unknown = sorted(set(data) - FIELDS)
+    if unknown:
+        raise ConfigError(f"{source}: unknown field(s) {', '.join(unknown)}; known: lc, {', '.join(sorted(FIELDS))}")
+    if "bts_file" in data and data["bts_file"] is not None:
+        data["bts_file"] = str(data["bts_file"])
+    try:
+        return dataclasses.replace(base, **data)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+    except TypeError as exc:  # wrong type where a dataclass field cannot take it
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def load_config(path: str | Path) -> TestConfig:
+    """Read a test configuration from a TOML file (flat keys, or under a ``[test]`` table)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file not found: {path}")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    if "test" in data and isinstance(data["test"], dict):
+        data = {**{k: v for k, v in data.items() if k != "test"}, **data["test"]}
+    if "compensator" in data and isinstance(data["compensator"], dict):
+        table = dict(data.pop("compensator"))
+        if "name" in table:
+            data["compensator"] = table.pop("name")
+        data["compensator_params"] = table
+    cfg = config_from_mapping(data, source=str(path))
+    if cfg.bts_file is not None and not Path(cfg.bts_file).is_absolute():
+        cfg = cfg.replace(bts_file=str((path.parent / cfg.bts_file).resolve()))
+    return cfg

@@ -1,0 +1,135 @@
+"""The closed-loop virtual RTHM test: the coordinator between the full-scale rotor and the model-scale tower.
+
+Every exchange (period ``dt_exchange`` in model-scale time, ``dt_exchange * sqrt(lambda)`` for the rotor):
+
+1. the tower-top velocity measured at t_i is brought to full scale and fed to the rotor, which advances one
+   full-scale step and returns the desired thrust for t_{i+1};
+2. the thrust is scaled down to the desired actuator force f(i+1);
+3. the compensator turns f(i+1) and the latest measured force into the motor command (the test), or the force is
+   applied straight onto the tower top (the reference simulation: an ideal loading system);
+4. MuJoCo advances by whole physics steps to t_{i+1}; the sensors are read and recorded.
+
+The loop only coordinates: the pieces (aero, compensation, physical substructure) compute. It stops safely when
+the test diverges (force or stroke limit, non-finite value), keeping what was recorded and saying why.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import numpy as np
+
+from rthm_mj.result import CHANNELS, RunRecord
+from rthm_mj.scaling import FroudeScale
+
+
+class Sink(Protocol):
+    """Receives the record while it grows (e.g. the rerun streamer). ``chunk`` is called with the rows
+    [start, stop) that were written since the last call."""
+
+    def chunk(self, run: str, record: RunRecord, start: int, stop: int) -> None: ...
+
+
+@dataclass(frozen=True)
+class SafetyLimits:
+    """Lab safety (model scale): the test stops when a limit is passed."""
+
+    force_limit_N: float = 10.0  # actuator force capability; commands are clipped to it, a load cell beyond stops
+    stroke_limit_m: float = 0.05  # tower-top (actuator rod) stroke
+
+
+class _Recorder:
+    """Preallocated columnar record; rows are written in place (no per-step allocation)."""
+
+    def __init__(self, n: int, extra: tuple[str, ...] = ()):
+        self.names = tuple(CHANNELS) + tuple(extra)
+        self.data = {k: np.full(n, np.nan) for k in self.names}
+        self.n = 0
+
+    def record(self, meta: dict, status: str) -> RunRecord:
+        return RunRecord({k: v[: self.n] for k, v in self.data.items()}, meta, status)
+
+
+def run_loop(
+    phys,
+    aero,
+    n_steps: int,
+    *,
+    scale: FroudeScale,
+    compensator=None,
+    limits: SafetyLimits = SafetyLimits(),
+    run_name: str = "test",
+    sink: Sink | None = None,
+    sink_every: int = 100,
+    meta: dict | None = None,
+) -> RunRecord:
+    """Run ``n_steps`` exchanges. ``compensator=None`` is the reference (ideal loading: ``apply_ideal_force``)."""
+    ideal = compensator is None
+    est_names = () if ideal else tuple(f"Comp.{k}" for k in compensator.estimates)
+    rec = _Recorder(n_steps, est_names)
+    d = rec.data
+    col = [d[k] for k in CHANNELS]  # fixed order, see the assignment below
+    est_cols = [d[k] for k in est_names]
+    to_full_v = scale.factor("velocity")
+    to_full_x = scale.factor("length")
+    f_scale = scale.factor("force")
+    t_scale = scale.factor("time")
+    status = "completed"
+    sent = 0
+
+    s = phys.read()
+    for i in range(n_steps):
+        t0 = time.perf_counter()
+        a = aero.step(s.top_vel_mps * to_full_v)
+        f_des = a.thrust_N / f_scale
+        if ideal:
+            f_cmd = f_des
+            phys.apply_ideal_force(f_des)
+        else:
+            f_cmd = compensator.command(f_des, s.load_cell_N)
+            if not math.isfinite(f_cmd):
+                status = f"stopped at t = {s.time_s:.3f} s (model): the compensator returned a non-finite command"
+                break
+            f_cmd = min(max(f_cmd, -limits.force_limit_N), limits.force_limit_N)
+            phys.set_command(f_cmd)
+        phys.advance()
+        s = phys.read()
+        f_meas = f_des if ideal else s.load_cell_N
+        wall = time.perf_counter() - t0
+        row = (
+            s.time_s, s.time_s * t_scale, a.hub_wind_mps, a.rotor_speed_rpm, a.pitch_deg, a.power_W / 1e3,
+            a.torque_Nm / 1e3, a.gen_torque_Nm / 1e3, a.thrust_N / 1e3, f_meas * f_scale / 1e3, f_des, f_cmd,
+            f_meas, f_meas / f_des if f_des != 0.0 else np.nan, s.top_disp_m * to_full_x,
+            s.top_vel_mps * to_full_v, s.top_disp_m, s.top_vel_mps, s.top_acc_mps2, wall,
+        )
+        for c, v in zip(col, row):
+            c[i] = v
+        if est_cols:
+            for c, v in zip(est_cols, compensator.estimates.values()):
+                c[i] = v
+        rec.n = i + 1
+        reason = _check(s, f_meas, limits)
+        if reason:
+            status = f"stopped at t = {s.time_s:.3f} s (model): {reason}"
+            break
+        if sink is not None and rec.n - sent >= sink_every:
+            sink.chunk(run_name, rec.record(meta or {}, "running"), sent, rec.n)
+            sent = rec.n
+    record = rec.record(meta or {}, status)
+    if sink is not None and rec.n > sent:
+        sink.chunk(run_name, record, sent, rec.n)
+    return record
+
+
+def _check(s, f_meas: float, limits: SafetyLimits) -> str | None:
+    values = (s.load_cell_N, s.top_disp_m, s.top_vel_mps, s.top_acc_mps2, f_meas)
+    if not all(math.isfinite(v) for v in values):
+        return "a sensor reading is not finite (the simulation diverged)"
+    if abs(s.top_disp_m) > limits.stroke_limit_m:
+        return f"tower-top stroke {s.top_disp_m * 1e3:.1f} mm beyond the limit {limits.stroke_limit_m * 1e3:.1f} mm"
+    if abs(s.load_cell_N) > 1.5 * limits.force_limit_N:
+        return f"load-cell force {s.load_cell_N:.2f} N beyond 1.5 x the actuator limit {limits.force_limit_N:.2f} N"
+    return None

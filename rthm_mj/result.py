@@ -1,0 +1,120 @@
+"""Result objects of a hybrid run: columnar channels (OpenFAST-style names with units) + metadata.
+
+Writing files, streaming and plotting read these; nothing in them depends on how they were produced.
+Time channels: ``Time_[s]`` is model-scale time, ``TimeFull_[s]`` full-scale time.
+Channels prefixed ``Mdl`` are model scale; the rest of the physical channels are full scale, except the
+loading-system forces ``FDes_[N]``, ``FCmd_[N]``, ``FMeas_[N]`` (model scale, as the lab sees them).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+#: Channels every run records, with their meaning (scale in brackets).
+CHANNELS = {
+    "Time_[s]": "time at the end of the exchange (model scale)",
+    "TimeFull_[s]": "time at the end of the exchange (full scale)",
+    "Wind1VelX_[m/s]": "hub-height free wind, longitudinal (full)",
+    "RotSpeed_[rpm]": "rotor speed (full)",
+    "BldPitch1_[deg]": "collective blade pitch (full)",
+    "RotPwr_[kW]": "aerodynamic rotor power (full)",
+    "RotTorq_[kN-m]": "aerodynamic rotor torque (full)",
+    "GenTq_[kN-m]": "generator torque (full)",
+    "RotThrustDes_[kN]": "desired rotor thrust from the aero substructure (full)",
+    "RotThrust_[kN]": "rotor thrust applied to the tower: measured actuator force brought to full scale (full)",
+    "FDes_[N]": "desired actuator force (model)",
+    "FCmd_[N]": "actuator command from the compensator (model)",
+    "FMeas_[N]": "load-cell force, as measured (model)",
+    "Ec_[-]": "correlation error FMeas / FDes, eq. (18)",
+    "TTDspFA_[m]": "tower-top fore-aft displacement, as measured (full)",
+    "TTVelFA_[m/s]": "tower-top fore-aft velocity fed to the rotor (full)",
+    "MdlTTDspFA_[m]": "tower-top fore-aft displacement, as measured (model)",
+    "MdlTTVelFA_[m/s]": "tower-top fore-aft velocity (model)",
+    "MdlTTAccFA_[m/s^2]": "tower-top fore-aft acceleration (model)",
+    "StepWall_[s]": "wall-clock compute time of the exchange",
+}
+
+
+@dataclass
+class RunRecord:
+    """One closed-loop run (the test or the reference): channels of equal length + metadata."""
+
+    channels: dict[str, np.ndarray]
+    meta: dict = field(default_factory=dict)
+    status: str = "completed"
+
+    @property
+    def n(self) -> int:
+        return len(self.channels["Time_[s]"])
+
+    @property
+    def completed(self) -> bool:
+        return self.status == "completed"
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.channels[name]
+
+    def write_tsv(self, path: str | Path) -> Path:
+        """Write the channels as an OpenFAST-like tab-separated text file (names with units in the header)."""
+        path = Path(path)
+        names = list(self.channels)
+        data = np.column_stack([np.asarray(self.channels[k], dtype=float) for k in names])
+        header = "\t".join(names)
+        np.savetxt(path, data, delimiter="\t", header=header, comments="", fmt="%.9g")
+        return path
+
+    @classmethod
+    def read_tsv(cls, path: str | Path) -> "RunRecord":
+        path = Path(path)
+        with path.open() as fh:
+            names = fh.readline().rstrip("\n").split("\t")
+        data = np.loadtxt(path, delimiter="\t", skiprows=1, ndmin=2)
+        return cls({k: data[:, j].copy() for j, k in enumerate(names)})
+
+
+@dataclass
+class HybridTestResult:
+    """A virtual RTHM test judged against its reference simulation."""
+
+    config: dict
+    test: RunRecord
+    reference: RunRecord
+    metrics: dict
+    identification: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+
+    @property
+    def status(self) -> str:
+        return self.test.status if not self.test.completed else self.reference.status
+
+    def summary(self) -> dict:
+        """The JSON summary printed by ``rthm run --json`` and written as metrics.json."""
+        return {
+            "load_case": self.config.get("name"),
+            "compensator": self.config.get("compensator"),
+            "status": self.status,
+            **self.metrics,
+            "identified_delay_ms": self.identification.get("delay_ms"),
+            "wall_s": self.wall_s,
+            "model_time_s": float(self.test["Time_[s]"][-1]) if self.test.n else 0.0,
+            "config": self.config,
+        }
+
+    def write(self, out_dir: str | Path) -> Path:
+        """Write time series (test, reference), metrics.json into ``out_dir``."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        self.test.write_tsv(out / "test.tsv")
+        self.reference.write_tsv(out / "reference.tsv")
+        (out / "metrics.json").write_text(json.dumps(self.summary(), indent=2, default=_jsonable) + "\n")
+        return out
+
+
+def _jsonable(obj):
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    return str(obj)
