@@ -46,6 +46,9 @@ class RunRecord:
     channels: dict[str, np.ndarray]
     meta: dict = field(default_factory=dict)
     status: str = "completed"
+    #: Multi-dimensional series on the same time base, e.g. ``body_pos`` (n, n_bodies, 3) in metres, model
+    #: scale, world frame, with the body names in ``meta["body_names"]`` (for the 3-D view).
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
