@@ -6,7 +6,10 @@ Every exchange (period ``dt_exchange`` in model-scale time, ``dt_exchange * sqrt
    full-scale step and returns the desired thrust for t_{i+1};
 2. the thrust is scaled down to the desired actuator force f(i+1);
 3. the compensator turns f(i+1) and the latest measured force into the motor command (the test), or the force is
-   applied straight onto the tower top (the reference simulation: an ideal loading system);
+   applied straight onto the tower top (the reference simulation: an ideal loading system). The ideal system
+   follows the sampled desired force with no delay: over [t_i, t_{i+1}] it applies the interval's mean of the
+   straight line through f(i) and f(i+1), (f(i) + f(i+1)) / 2, whose zero-order hold is centred on the interval
+   and so adds no phase lag (holding f(i+1) would lead by half a step, holding f(i) lag by half a step);
 4. MuJoCo advances by whole physics steps to t_{i+1}; the sensors are read and recorded.
 
 The loop only coordinates: the pieces (aero, compensation, physical substructure) compute. It stops safely when
@@ -65,9 +68,14 @@ def run_loop(
     sink: Sink | None = None,
     sink_every: int = 100,
     meta: dict | None = None,
+    initial_force_N: float = 0.0,
 ) -> RunRecord:
-    """Run ``n_steps`` exchanges. ``compensator=None`` is the reference (ideal loading: ``apply_ideal_force``)."""
+    """Run ``n_steps`` exchanges. ``compensator=None`` is the reference (ideal loading: ``apply_ideal_force``).
+
+    ``initial_force_N`` (model scale) is the force the tower is preloaded with at the start (the previous desired
+    force of the first exchange)."""
     ideal = compensator is None
+    f_prev = float(initial_force_N)
     est_names = () if ideal else tuple(f"Comp.{k}" for k in compensator.estimates)
     rec = _Recorder(n_steps, est_names)
     d = rec.data
@@ -86,8 +94,9 @@ def run_loop(
         a = aero.step(s.top_vel_mps * to_full_v)
         f_des = a.thrust_N / f_scale
         if ideal:
-            f_cmd = f_des
-            phys.apply_ideal_force(f_des)
+            f_cmd = 0.5 * (f_prev + f_des)
+            f_prev = f_des
+            phys.apply_ideal_force(f_cmd)
         else:
             f_cmd = compensator.command(f_des, s.load_cell_N)
             if not math.isfinite(f_cmd):

@@ -1,0 +1,72 @@
+"""``rthm run``: one virtual RTHM test (test + reference) of a built-in load case or a TOML configuration."""
+
+from __future__ import annotations
+
+from rthm_mj.cli._common import float_in, int_in, print_json
+from rthm_mj.config import COMPENSATORS
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "run",
+        help="run a virtual RTHM test and its reference simulation",
+        description="Run a virtual RTHM test of a load case (paper Table 5) against its reference simulation "
+        "and print the metrics J1, J2, J3 (percent) of rotor thrust and tower-top displacement.",
+    )
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--lc", type=int_in("--lc", 1, 5), default=None, help="built-in load case 1-5 (default 2)")
+    src.add_argument("--config", metavar="FILE.toml", help="load case from a TOML file")
+    p.add_argument("--compensator", choices=COMPENSATORS, default=None, help="delay compensator (default adaptive)")
+    p.add_argument("--duration", type=float_in("--duration", 1.0, 36000.0), default=None,
+                   help="full-scale seconds (default 380)")
+    p.add_argument("--seed", type=int_in("--seed", 0), default=None, help="wind and noise seed")
+    p.add_argument("--out", metavar="DIR", help="write time series, metrics.json and figures here")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def build_config(args):
+    from rthm_mj.config import load_config
+    from rthm_mj.loadcases import DEFAULT_LC, load_case
+
+    cfg = load_config(args.config) if args.config else load_case(args.lc or DEFAULT_LC)
+    changes = {}
+    if args.compensator is not None:
+        changes["compensator"] = args.compensator
+    if args.duration is not None:
+        changes["duration_full_s"] = args.duration
+    if args.seed is not None:
+        changes["seed"] = args.seed
+    return cfg.replace(**changes) if changes else cfg
+
+
+def format_metrics(summary: dict) -> str:
+    lines = [
+        f"{summary['load_case']}  compensator {summary['compensator']}  status: {summary['status']}",
+        f"identified loop delay {summary['identified_delay_ms']:.1f} ms (model scale)",
+        f"{'object':<24}{'J1 (%)':>9}{'J2 (%)':>9}{'J3 (%)':>9}{'delay (ms)':>12}",
+    ]
+    for key, label in (("rot_thrust", "RotThrust"), ("tower_top_displacement", "Tower-top displacement")):
+        m = summary.get(key)
+        if m:
+            lines.append(f"{label:<24}{m['J1_percent']:9.2f}{m['J2_percent']:9.2f}{m['J3_percent']:9.2f}"
+                         f"{m['delay_ms']:12.2f}")
+    lines.append(f"model time {summary['model_time_s']:.2f} s, wall {summary['wall_s']:.2f} s")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    from rthm_mj.virtual_test import run_test
+
+    cfg = build_config(args)
+    result = run_test(cfg)
+    if args.out:
+        result.write(args.out)
+    summary = result.summary()
+    if args.json:
+        print_json(summary)
+    else:
+        print(format_metrics(summary))
+        if args.out:
+            print(f"wrote {args.out}")
+    return 0 if result.status == "completed" else 3

@@ -1,0 +1,78 @@
+"""``rthm table``: the paper's Tables 6-7 — LC1-LC5 x {none, adaptive} — ours beside the published values."""
+
+from __future__ import annotations
+
+from rthm_mj.cli._common import float_in, int_in, print_json
+
+OBJECTS = (("rot_thrust", "RotThrust"), ("tower_top_displacement", "Tower top displacement"))
+STRATEGIES = (("none", "Test"), ("adaptive", "Test-Adaptive"))
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "table",
+        help="reproduce the paper's Tables 6-7 (LC1-5 x no compensation / adaptive)",
+        description="Run LC1-LC5 with no compensation and with the adaptive compensator (one shared reference per "
+        "load case) and print J1, J2, J3 in the paper's layout with the published values beside ours.",
+    )
+    p.add_argument("--duration", type=float_in("--duration", 1.0, 36000.0), default=None,
+                   help="full-scale seconds per run (default 380)")
+    p.add_argument("--lc", type=int_in("--lc", 1, 5), action="append", help="only these load cases (repeatable)")
+    p.add_argument("--out", metavar="DIR", help="write each run's results into DIR/LC<n>-<compensator>/")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def compute_table(duration=None, lcs=None, out=None, progress=None) -> dict:
+    """{lc: {compensator: summary}} for the requested load cases (shared reference per load case)."""
+    from pathlib import Path
+
+    from rthm_mj.loadcases import TABLE5, load_case
+    from rthm_mj.virtual_test import make_wind, run_reference, run_test
+
+    rows = {}
+    for lc in lcs or sorted(TABLE5):
+        base = load_case(lc) if duration is None else load_case(lc, duration_full_s=duration)
+        wind = make_wind(base)
+        reference = run_reference(base, wind)
+        rows[lc] = {}
+        for comp, _ in STRATEGIES:
+            res = run_test(base.replace(compensator=comp), reference=reference, wind=wind)
+            if out:
+                res.write(Path(out) / f"LC{lc}-{comp}")
+            rows[lc][comp] = res.summary()
+            if progress:
+                progress(f"LC{lc} {comp}: done in {res.wall_s:.1f} s")
+    return rows
+
+
+def format_table(rows: dict) -> str:
+    from rthm_mj.paper_values import PAPER_TABLES_6_7
+
+    head = f"{'Object':<24}{'LC':>3}  {'Strategy':<14}" + "".join(
+        f"{j + ' ours':>10}{j + ' paper':>11}" for j in ("J1", "J2", "J3"))
+    lines = ["Performance indicators (%) of the virtual RTHM test vs its reference (paper Tables 6-7)", head,
+             "-" * len(head)]
+    for key, label in OBJECTS:
+        for lc, by_comp in rows.items():
+            for comp, strat in STRATEGIES:
+                s = by_comp[comp]
+                m = s.get(key, {})
+                paper = PAPER_TABLES_6_7[(lc, key, comp)]
+                vals = "".join(
+                    f"{m.get(j + '_percent', float('nan')):10.2f}{p:11.2f}" for j, p in zip(("J1", "J2", "J3"), paper)
+                )
+                status = "" if s["status"] == "completed" else f"  [{s['status']}]"
+                lines.append(f"{label:<24}{lc:>3}  {strat:<14}{vals}{status}")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    import sys
+
+    rows = compute_table(args.duration, args.lc, args.out, progress=lambda msg: print(msg, file=sys.stderr))
+    if args.json:
+        print_json({"load_cases": {f"LC{lc}": v for lc, v in rows.items()}})
+    else:
+        print(format_table(rows))
+    return 0

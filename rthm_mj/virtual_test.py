@@ -1,0 +1,163 @@
+"""A virtual RTHM test of one configuration: identification, the test, the reference simulation, the metrics.
+
+The pieces are built here from a validated ``TestConfig`` and handed to the loop (``rthm_mj.hybrid.run_loop``):
+the wind field and the rotor (full scale), the tuned MuJoCo tower with its loading hardware (model scale), the
+compensator. The reference runs the same loop, wind and rotor with the ideal loading system on the reference tower
+(no actuator hardware, no delay, no noise) — our counterpart of the paper's OpenFAST run.
+"""
+
+from __future__ import annotations
+
+import time
+
+from rthm_mj.config import TestConfig
+from rthm_mj.errors import ConfigError
+from rthm_mj.hybrid import SafetyLimits, run_loop
+from rthm_mj.identify import Identification, identify_loading_system
+from rthm_mj.metrics import sync_metrics
+from rthm_mj.result import HybridTestResult, RunRecord
+from rthm_mj.scaling import FROUDE_90
+
+SCALE = FROUDE_90
+
+
+def dt_full(cfg: TestConfig) -> float:
+    """Full-scale rotor step of one exchange."""
+    return cfg.dt_exchange_s * SCALE.factor("time")
+
+
+def n_exchanges(cfg: TestConfig) -> int:
+    return int(round(cfg.duration_full_s / dt_full(cfg)))
+
+
+# -- the pieces ------------------------------------------------------------------------------------------------
+def make_wind(cfg: TestConfig):
+    """The full-scale wind: the .bts file if given, else an IEC Kaimal field (seeded)."""
+    from aero import wind as w
+
+    if cfg.bts_file is not None:
+        field = w.read_bts(cfg.bts_file)
+        if field.duration_s < cfg.duration_full_s:
+            raise ConfigError(
+                f"bts_file {cfg.bts_file} holds {field.duration_s:.1f} s of wind, the test needs "
+                f"duration_full_s = {cfg.duration_full_s:.1f} s"
+            )
+        return field
+    return w.kaimal_field(
+        mean_mps=cfg.wind_mps, ti_percent=cfg.ti_percent, duration_s=cfg.duration_full_s,
+        dt_s=0.05, seed=cfg.seed, shear_exponent=cfg.shear_exponent,
+    )
+
+
+def make_rotor(cfg: TestConfig, wind):
+    from aero.substructure import AeroSubstructure
+    from aero.turbine import load_turbine
+
+    return AeroSubstructure(load_turbine(), wind, dt_full(cfg), pitch_control=cfg.pitch_control)
+
+
+def make_tower(cfg: TestConfig, variant: str, with_loading: bool):
+    from rthm_mj.tower.build import build_tower
+    from rthm_mj.tower.params import LoadingParams, TowerParams
+
+    tower = TowerParams.design() if variant == "design" else TowerParams.as_built()
+    tower = tower.replace(segments=cfg.segments) if hasattr(tower, "replace") else tower
+    loading = None
+    if with_loading:
+        loading = LoadingParams()
+        changes = {}
+        if cfg.transport_delay_s is not None:
+            changes["transport_delay_s"] = cfg.transport_delay_s
+        if cfg.force_lag_s is not None:
+            changes["force_lag_s"] = cfg.force_lag_s
+        if changes:
+            loading = loading.replace(**changes)
+    return build_tower(tower, loading)
+
+
+def make_physical(cfg: TestConfig, tower_model, noisy: bool):
+    from rthm_mj.physical import PhysicalSubstructure
+
+    return PhysicalSubstructure(
+        tower_model, cfg.dt_exchange_s,
+        force_noise_N=cfg.force_noise_N if noisy else 0.0,
+        disp_noise_m=cfg.disp_noise_m if noisy else 0.0,
+        seed=cfg.seed,
+    )
+
+
+def make_compensator(cfg: TestConfig, ident: Identification | None):
+    from compensation import make_compensator as make
+
+    params = dict(cfg.compensator_params)
+    params.setdefault("force_limit", cfg.force_limit_N)
+    tau = ident.compensator_tau_s if ident is not None else 0.0
+    identification = (ident.command, ident.measured) if ident is not None else None
+    try:
+        if cfg.compensator in ("adaptive", "adaptive-paper", "atsc"):
+            return make(cfg.compensator, dt=cfg.dt_exchange_s, tau=tau, identification=identification, **params)
+        return make(cfg.compensator, dt=cfg.dt_exchange_s, tau=tau, **params)
+    except TypeError as exc:  # an unknown parameter name in compensator_params
+        raise ConfigError(f"compensator_params for {cfg.compensator}: {exc}") from None
+
+
+# -- the run ---------------------------------------------------------------------------------------------------
+def compute_metrics(test: RunRecord, reference: RunRecord, cfg: TestConfig) -> dict:
+    """J1, J2, J3 and delay of the rotor thrust and the tower-top displacement, test vs reference (full scale),
+    after the start-up transient ``metrics_skip_full_s``, over the samples both runs recorded."""
+    n = min(test.n, reference.n)
+    k0 = int(round(cfg.metrics_skip_full_s / dt_full(cfg)))
+    out: dict = {"samples": max(n - k0, 0), "skip_full_s": cfg.metrics_skip_full_s}
+    if n - k0 < 16:
+        out["error"] = "too few samples after the start-up transient to compute metrics"
+        return out
+    dt = dt_full(cfg)
+    for key, ch in (("rot_thrust", "RotThrust_[kN]"), ("tower_top_displacement", "TTDspFA_[m]")):
+        m = sync_metrics(test[ch][k0:n], reference[ch][k0:n], dt, max_lag_s=2.0)
+        d = m.as_dict()
+        delay_full = d.pop("delay_s")
+        d["delay_ms"] = delay_full / SCALE.factor("time") * 1e3  # model-scale ms, as the lab reads it
+        out[key] = d
+    return out
+
+
+def run_reference(cfg: TestConfig, wind=None, *, sink=None) -> RunRecord:
+    """The reference simulation alone (ideal loading system on the reference tower)."""
+    wind = make_wind(cfg) if wind is None else wind
+    rotor = make_rotor(cfg, wind)
+    f0 = rotor.initial_thrust_N / SCALE.factor("force")
+    phys = make_physical(cfg, make_tower(cfg, cfg.reference_tower, with_loading=False), noisy=False)
+    phys.reset(preload_N=f0)
+    meta = {"run": "reference", "tower": cfg.reference_tower, "body_names": phys_body_names(phys)}
+    return run_loop(phys, rotor, n_exchanges(cfg), scale=SCALE, compensator=None, run_name="reference",
+                    sink=sink, meta=meta, initial_force_N=f0,
+                    limits=SafetyLimits(cfg.force_limit_N, cfg.stroke_limit_m))
+
+
+def phys_body_names(phys) -> list[str]:
+    names = getattr(phys, "body_names", None)
+    return list(names) if names is not None else []
+
+
+def run_test(cfg: TestConfig, *, sink=None, reference: RunRecord | None = None, wind=None) -> HybridTestResult:
+    """Identification (always: it gives the loop delay), the test, and the reference (unless given)."""
+    t0 = time.perf_counter()
+    wind = make_wind(cfg) if wind is None else wind
+    rotor = make_rotor(cfg, wind)
+    f0 = rotor.initial_thrust_N / SCALE.factor("force")
+    phys = make_physical(cfg, make_tower(cfg, cfg.tower, with_loading=True), noisy=True)
+    ident = identify_loading_system(phys, offset_N=f0, excitation_s=cfg.identification_s, seed=cfg.seed)
+    comp = make_compensator(cfg, ident)
+    phys.reset(preload_N=f0)
+    comp.reset()
+    meta = {"run": "test", "tower": cfg.tower, "compensator": cfg.compensator,
+            "body_names": phys_body_names(phys)}
+    test = run_loop(phys, rotor, n_exchanges(cfg), scale=SCALE, compensator=comp, run_name="test", sink=sink,
+                    meta=meta, initial_force_N=f0, limits=SafetyLimits(cfg.force_limit_N, cfg.stroke_limit_m))
+    if reference is None:
+        reference = run_reference(cfg, wind, sink=sink)
+    metrics = compute_metrics(test, reference, cfg)
+    return HybridTestResult(
+        config=cfg.as_dict(), test=test, reference=reference, metrics=metrics,
+        identification=ident.summary(), wall_s=time.perf_counter() - t0,
+    )
