@@ -1,0 +1,352 @@
+"""Quasi-steady blade-element momentum (BEM) theory with guaranteed convergence.
+
+Formulation of Ning (2014), "A simple solution method to the blade element momentum equations with guaranteed
+convergence", Wind Energy 17:1327-1345 — the method of CCBlade and of AeroDyn v15's BEMT: one residual in the inflow
+angle phi per section, solved in a bracket that is proved to hold a root, so the solve cannot fail to converge.
+- Prandtl tip and hub loss F = Ftip * Fhub, F = 2/pi acos(exp(-B (R - r) / (2 r |sin phi|))) (Ning eq. 8).
+- Axial induction from k = sigma' cn / (4 F sin^2 phi); a = k / (1 + k) for k <= 2/3, Buhl's empirical
+  high-induction correction above (Buhl 2005, NREL/TP-500-36834; Ning eq. 10); propeller brake a = k / (k - 1).
+- Tangential induction a' = k' / (1 - k'), k' = sigma' ct / (4 F sin phi cos phi) (``tan_ind``).
+- Drag in the induction optional (``ai_drag``/``ti_drag``: the NREL 5 MW AeroDyn input has both off); the loads
+  always include drag.
+- Precone and shaft tilt project the wind on the coned, tilted blade as in CCBlade's ``windComponents``.
+Elements whose inflow is not a windmill state (axial or tangential velocity <= 0: reversed wind, a parked rotor)
+get no induction (a = a' = 0, phi = atan2(Vx, Vy)): momentum theory does not apply there, and this keeps the
+loads finite. Nodes at exactly r = R_hub or r = R_tip carry no load (F = 0 there).
+Full scale, SI, radians inside; rpm and degrees only at the public edge.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from aero.polar_table import PolarTable
+
+_EPS = 1e-6            # bracket end off phi = 0 (Ning 2014: the residual is singular at 0)
+_XTOL = 1e-10          # rad: bracket width at which the inflow angle is converged
+_FTOL = 1e-12          # residual at which the inflow angle is converged (the residual is O(0.1..1))
+_MAXIT = 100
+_WARM_HALF_WIDTH = 0.035  # rad (2 deg): warm-start bracket about the previous step's phi
+
+
+class BemConvergenceError(RuntimeError):
+    """The bracketed solve found no bracket or did not converge (never expected; raised, not hidden)."""
+
+
+def inflow_residual(phi, vx, vy, theta, sigma_p, tip_c, hub_c, cl, cd, *, tan_ind=True, ai_drag=False,
+                    ti_drag=False):
+    """Ning (2014) residual for sections (numpy-broadcast; pure).
+
+    phi: inflow angle (rad); vx, vy: axial and tangential inflow without induction (m/s, > 0);
+    theta: twist + pitch (rad); sigma_p = B c / (2 pi r); tip_c = B (R_tip - r) / (2 r) (inf: no tip loss);
+    hub_c = B (r - R_hub) / (2 R_hub) (inf: no hub loss); cl, cd at alpha = phi - theta.
+    Returns (residual, a, a', F).
+    """
+    sphi = np.sin(phi)
+    cphi = np.cos(phi)
+    asphi = np.abs(sphi)
+    f_loss = (2.0 / np.pi) ** 2 * np.arccos(np.exp(-tip_c / asphi)) * np.arccos(np.exp(-hub_c / asphi))
+    cn = cl * cphi + cd * sphi if ai_drag else cl * cphi
+    k = sigma_p * cn / (4.0 * f_loss * sphi * sphi)
+    pos = phi > 0.0
+    # momentum region and Buhl correction (phi > 0)
+    a_mom = k / (1.0 + k)
+    fk2 = 2.0 * f_loss * k
+    g1 = fk2 - (10.0 / 9.0 - f_loss)
+    g2 = np.maximum(fk2 - f_loss * (4.0 / 3.0 - f_loss), 0.0)
+    g3 = fk2 - (25.0 / 9.0 - 2.0 * f_loss)
+    small = np.abs(g3) < 1e-6
+    sq = np.sqrt(g2)
+    a_buhl = np.where(small, 1.0 - 0.5 / np.maximum(sq, 1e-300), (g1 - sq) / np.where(small, 1.0, g3))
+    # propeller brake (phi < 0): a = k / (k - 1) for k > 1, otherwise no momentum solution (dummy 0, as CCBlade)
+    a_brake = np.where(k > 1.0, k / np.where(k > 1.0, k - 1.0, 1.0), 0.0)
+    a = np.where(pos, np.where(k <= 2.0 / 3.0, a_mom, a_buhl), a_brake)
+    inv_lambda = vx / vy
+    if tan_ind:
+        ct = cl * sphi - cd * cphi if ti_drag else cl * sphi
+        ct_term = sigma_p * ct / (4.0 * f_loss * sphi)       # = k' cos(phi)
+        kp = ct_term / np.where(cphi == 0.0, 1e-300, cphi)
+        ap = kp / (1.0 - kp)
+        rhs = (cphi - ct_term) * inv_lambda                   # cos(phi) (1 - k') / lambda_r
+    else:
+        ap = np.zeros_like(a)
+        rhs = cphi * inv_lambda
+    resid = np.where(pos, sphi / (1.0 - a), sphi * (1.0 - k)) - rhs
+    return resid, a, ap, f_loss
+
+
+@dataclass(frozen=True)
+class RotorLoads:
+    """Rotor loads from BEM, full scale. ``thrust_N`` is along the shaft (OpenFAST's RtAeroFxh)."""
+
+    thrust_N: float
+    torque_Nm: float
+    power_W: float
+    ct: float
+    cp: float
+    wind_mps: float
+    rotor_speed_rpm: float
+    pitch_deg: float
+
+
+class RotorBEM:
+    """The BEM of one rotor, vectorised over ``n_sets`` rotor positions x blades x nodes.
+
+    Holds the per-element constants and the last solved inflow angles (warm start); the solve itself is pure.
+    ``n_sets`` copies of the rotor at different azimuths are solved together to average a steady state over the
+    revolution (tilt and shear make the loads azimuth-dependent).
+    """
+
+    def __init__(self, turbine, n_sets: int = 1):
+        if n_sets < 1:
+            raise ValueError(f"n_sets must be >= 1, got {n_sets}")
+        t = turbine
+        self.turbine = t
+        self.n_sets = int(n_sets)
+        nb, nn = t.n_blades, t.n_nodes
+        self.shape = (self.n_sets, nb, nn)
+        ones = np.ones(self.shape)
+        self.r = ones * t.r_m
+        r = self.r.ravel()
+        self._r = r
+        self._chord = (ones * t.chord_m).ravel()
+        self._twist = (ones * t.twist_rad).ravel()
+        self._sigma_p = nb * self._chord / (2.0 * np.pi * r)
+        self.table = PolarTable(t.polars)
+        self._offsets = self.table.row_offsets((ones * t.af_index).ravel())
+        tip_c = nb * (t.tip_radius_m - r) / (2.0 * r)
+        hub_c = nb * (r - t.hub_radius_m) / (2.0 * max(t.hub_radius_m, 1e-12))
+        self._live = np.ones(r.size, dtype=bool)
+        if t.tip_loss:
+            self._live &= tip_c > 0.0
+        if t.hub_loss:
+            self._live &= hub_c > 0.0
+        # no loss model -> constant inf (F = 1); dead nodes -> inf too (their loads are zeroed after the solve)
+        self._tip_c = np.where(t.tip_loss & self._live, tip_c, np.inf)
+        self._hub_c = np.where(t.hub_loss & self._live, hub_c, np.inf)
+        self._opts = dict(tan_ind=t.tan_ind, ai_drag=t.ai_drag, ti_drag=t.ti_drag)
+        # trapezoid weights along the blade span (loads per unit length at the nodes)
+        w = np.zeros(nn)
+        dr = np.diff(t.r_m)
+        w[:-1] += 0.5 * dr
+        w[1:] += 0.5 * dr
+        cb = math.cos(t.precone_rad)
+        self._w_thrust = (np.ones((self.n_sets, nb, 1)) * (w * cb)).ravel()
+        self._w_torque = (np.ones((self.n_sets, nb, 1)) * (w * cb * t.r_m * cb)).ravel()
+        self.phi = None  # last solved inflow angles (warm start)
+        self.n_residual_evals = 0
+
+    # ----------------------------------------------------------------- geometry
+    def blade_azimuths(self, rotor_azimuth_rad: float | np.ndarray) -> np.ndarray:
+        """Azimuth of every element (rad; 0 = blade 1 up), shape (n_sets, blades, nodes) flattened."""
+        nb = self.turbine.n_blades
+        base = np.atleast_1d(np.asarray(rotor_azimuth_rad, dtype=float)).reshape(-1, 1, 1)
+        if base.shape[0] not in (1, self.n_sets):
+            raise ValueError(f"need 1 or {self.n_sets} rotor azimuths, got {base.shape[0]}")
+        az = base + (2.0 * np.pi / nb) * np.arange(nb).reshape(1, -1, 1)
+        return np.broadcast_to(az, self.shape).ravel()
+
+    def element_positions(self, psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lateral y and height z (m, ground frame) of every element at azimuths ``psi`` (hub at y=0, z=hub height).
+
+        Height above the hub as CCBlade: r cos(beta) cos(psi) cos(tilt) + r sin(beta) sin(tilt) (the coned blade
+        leans upwind, the tilted shaft lifts the upwind side); lateral y = r cos(beta) sin(psi) (the sense of
+        rotation only mirrors the field laterally).
+        """
+        t = self.turbine
+        cb, sb = math.cos(t.precone_rad), math.sin(t.precone_rad)
+        ct, st = math.cos(t.tilt_rad), math.sin(t.tilt_rad)
+        r = self._r
+        y = r * cb * np.sin(psi)
+        z = t.hub_height_m + r * (cb * np.cos(psi) * ct + sb * st)
+        return y, z
+
+    def inflow(self, v_rel: np.ndarray, omega_rad_s: float, psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Axial and tangential inflow (m/s, blade frame, no induction) from the horizontal relative wind ``v_rel``
+        at each element (CCBlade ``windComponents`` with zero yaw)."""
+        t = self.turbine
+        cb, sb = math.cos(t.precone_rad), math.sin(t.precone_rad)
+        ct, st = math.cos(t.tilt_rad), math.sin(t.tilt_rad)
+        vx = v_rel * (ct * cb + st * sb * np.cos(psi))
+        vy = v_rel * (st * np.sin(psi)) + omega_rad_s * self._r * cb
+        return vx, vy
+
+    # ----------------------------------------------------------------- solve
+    def _resid(self, phi, vx, vy, theta, c):
+        """Residual at ``phi`` for the elements whose constants are ``c`` = (sigma', tip_c, hub_c, polar rows)."""
+        self.n_residual_evals += 1
+        cl, cd = self.table.lookup(phi - theta, c[3])
+        f, _, _, _ = inflow_residual(phi, vx, vy, theta, c[0], c[1], c[2], cl, cd, **self._opts)
+        return f
+
+    def _full_brackets(self, vx, vy, theta, c):
+        """Ning's bracket search: (eps, pi/2), else the propeller brake (-pi/4, -eps), else (pi/2, pi - eps)."""
+        n = vx.size
+        lo = np.empty(n)
+        hi = np.empty(n)
+        flo = np.empty(n)
+        fhi = np.empty(n)
+        found = np.zeros(n, dtype=bool)
+        for a, b in ((_EPS, 0.5 * np.pi), (-0.25 * np.pi, -_EPS), (0.5 * np.pi, np.pi - _EPS)):
+            fa = self._resid(np.full(n, a), vx, vy, theta, c)
+            fb = self._resid(np.full(n, b), vx, vy, theta, c)
+            ok = ~found & (fa * fb <= 0.0)
+            lo[ok], hi[ok], flo[ok], fhi[ok] = a, b, fa[ok], fb[ok]
+            found |= ok
+            if found.all():
+                break
+        return lo, hi, flo, fhi, found
+
+    def solve_phi(self, vx, vy, theta, warm: bool = True) -> np.ndarray:
+        """Inflow angle of every element (rad). Elements with vx <= 0 or vy <= 0 get atan2(vx, vy).
+
+        Vectorised Illinois (modified regula falsi) inside brackets that hold a sign change; warm-started from the
+        previous solve where its +-2 deg bracket still holds one, otherwise Ning's bracket search.
+        """
+        phi = np.arctan2(vx, vy)
+        active = self._live & (vx > 0.0) & (vy > 0.0)
+        if not active.any():
+            self.phi = phi
+            return phi
+        idx = None if active.all() else np.nonzero(active)[0]
+        sel = (lambda x: x) if idx is None else (lambda x: x[idx])
+        vxa, vya, tha = sel(vx), sel(vy), sel(theta)
+        c = (sel(self._sigma_p), sel(self._tip_c), sel(self._hub_c), sel(self._offsets))
+        lo = hi = flo = fhi = None
+        if warm and self.phi is not None and self.phi.shape == phi.shape:
+            p0 = sel(self.phi)
+            # clip the warm bracket to the one of Ning's three intervals that holds the previous root
+            r_lo = np.where(p0 > 0.5 * np.pi, 0.5 * np.pi, np.where(p0 > 0.0, _EPS, -0.25 * np.pi))
+            r_hi = np.where(p0 > 0.5 * np.pi, np.pi - _EPS, np.where(p0 > 0.0, 0.5 * np.pi, -_EPS))
+            lo = np.clip(p0 - _WARM_HALF_WIDTH, r_lo, r_hi)
+            hi = np.clip(p0 + _WARM_HALF_WIDTH, r_lo, r_hi)
+            flo = self._resid(lo, vxa, vya, tha, c)
+            fhi = self._resid(hi, vxa, vya, tha, c)
+            bad = ~(flo * fhi <= 0.0)
+            if bad.any():
+                cb = tuple(x[bad] for x in c)
+                l2, h2, fl2, fh2, found = self._full_brackets(vxa[bad], vya[bad], tha[bad], cb)
+                if not found.all():
+                    self._no_bracket(vxa[bad][~found], vya[bad][~found], tha[bad][~found])
+                lo[bad], hi[bad], flo[bad], fhi[bad] = l2, h2, fl2, fh2
+        else:
+            lo, hi, flo, fhi, found = self._full_brackets(vxa, vya, tha, c)
+            if not found.all():
+                self._no_bracket(vxa[~found], vya[~found], tha[~found])
+        root = self._illinois(lo, hi, flo, fhi, vxa, vya, tha, c)
+        if idx is None:
+            phi = root
+        else:
+            phi[idx] = root
+        self.phi = phi
+        return phi
+
+    @staticmethod
+    def _no_bracket(vx, vy, theta):
+        raise BemConvergenceError(
+            f"BEM: no bracket holds a root for {vx.size} element(s), e.g. Vx = {vx[0]:.6g} m/s, Vy = {vy[0]:.6g} m/s, "
+            f"twist+pitch = {math.degrees(theta[0]):.4g} deg")
+
+    def _illinois(self, a, b, fa, fb, vx, vy, theta, consts):
+        """Vectorised Illinois iteration; every element keeps a sign-changing bracket [a, b] throughout."""
+        a = a.copy(); b = b.copy(); fa = fa.copy(); fb = fb.copy()
+        side = np.zeros(a.size)
+        best = np.where(np.abs(fa) < np.abs(fb), a, b)
+        for _ in range(_MAXIT):
+            denom = fb - fa
+            c = np.where(denom != 0.0, (a * fb - b * fa) / np.where(denom != 0.0, denom, 1.0), 0.5 * (a + b))
+            fc = self._resid(c, vx, vy, theta, consts)
+            done_c = np.abs(fc) <= _FTOL
+            # root in [a, c]: replace b (and halve fa if b was replaced last time too)
+            in_left = fa * fc < 0.0
+            in_right = ~in_left & ~done_c
+            fa = np.where(in_left & (side == 1.0), 0.5 * fa, fa)
+            b = np.where(in_left, c, b)
+            fb = np.where(in_left, fc, fb)
+            fb = np.where(in_right & (side == -1.0), 0.5 * fb, fb)
+            a = np.where(in_right, c, a)
+            fa = np.where(in_right, fc, fa)
+            side = np.where(in_left, 1.0, np.where(in_right, -1.0, side))
+            best = c
+            conv = done_c | (np.abs(b - a) <= _XTOL)
+            if conv.all():
+                return best
+        raise BemConvergenceError(f"BEM: Illinois iteration did not converge in {_MAXIT} iterations "
+                                  f"(largest bracket {np.max(np.abs(b - a)):.3g} rad)")
+
+    def loads(self, vx, vy, pitch_rad: float, warm: bool = True):
+        """Solve and integrate. Returns (thrust N along the shaft, torque N m, normal and tangential force per
+        unit length at each element (N/m), phi) for the whole set (thrust and torque summed over all sets)."""
+        theta = self._twist + pitch_rad
+        phi = self.solve_phi(vx, vy, theta, warm=warm)
+        cl, cd = self.table.lookup(phi - theta, self._offsets)
+        active = self._live & (vx > 0.0) & (vy > 0.0)
+        _, a, ap, _ = inflow_residual(phi, vx, vy, theta, self._sigma_p, self._tip_c, self._hub_c, cl, cd,
+                                      **self._opts)
+        a = np.where(active, a, 0.0)
+        ap = np.where(active, ap, 0.0)
+        sphi, cphi = np.sin(phi), np.cos(phi)
+        w2 = (vx * (1.0 - a)) ** 2 + (vy * (1.0 + ap)) ** 2
+        q = 0.5 * self.turbine.air_density_kg_m3 * w2 * self._chord * self._live
+        fn = q * (cl * cphi + cd * sphi)
+        ft = q * (cl * sphi - cd * cphi)
+        thrust = float(fn @ self._w_thrust)
+        torque = float(ft @ self._w_torque)
+        return thrust, torque, fn, ft, phi
+
+
+def rotor_loads(turbine, wind_mps: float, rpm: float, pitch_deg: float, *, shear_exponent: float = 0.0,
+                hub_velocity_mps: float = 0.0, n_azimuth: int = 4) -> RotorLoads:
+    """Steady rotor loads at hub-height wind ``wind_mps`` (m/s), rotor speed ``rpm``, collective pitch ``pitch_deg``.
+
+    With tilt (and shear) the loads depend on the rotor azimuth; they are averaged over ``n_azimuth`` rotor
+    positions spread over one blade passage (CCBlade's sector average). ``hub_velocity_mps`` is the fore-aft hub
+    velocity subtracted from the wind. CT and CP are normalised by the projected disc (R_tip cos(precone)).
+    """
+    check_operating_inputs(wind_mps, rpm, pitch_deg)
+    if not (n_azimuth >= 1):
+        raise ValueError(f"n_azimuth must be >= 1, got {n_azimuth}")
+    if not (math.isfinite(shear_exponent) and 0.0 <= shear_exponent <= 1.0):
+        raise ValueError(f"shear_exponent must be in [0, 1], got {shear_exponent}")
+    rotor = RotorBEM(turbine, n_sets=n_azimuth)
+    return _steady(rotor, wind_mps, rpm, pitch_deg, shear_exponent, hub_velocity_mps)
+
+
+def check_operating_inputs(wind_mps, rpm, pitch_deg) -> None:
+    if not (math.isfinite(wind_mps) and 0.0 <= wind_mps <= 100.0):
+        raise ValueError(f"wind_mps must be in [0, 100] m/s, got {wind_mps}")
+    if not (math.isfinite(rpm) and 0.0 <= rpm <= 100.0):
+        raise ValueError(f"rpm must be in [0, 100], got {rpm}")
+    if not (math.isfinite(pitch_deg) and -30.0 <= pitch_deg <= 90.0):
+        raise ValueError(f"pitch_deg must be in [-30, 90] deg, got {pitch_deg}")
+
+
+def _steady(rotor: RotorBEM, wind_mps, rpm, pitch_deg, shear_exponent=0.0, hub_velocity_mps=0.0,
+            warm=False) -> RotorLoads:
+    t = rotor.turbine
+    nb = t.n_blades
+    base = (2.0 * np.pi / nb) * np.arange(rotor.n_sets) / rotor.n_sets
+    psi = rotor.blade_azimuths(base)
+    _, z = rotor.element_positions(psi)
+    u = wind_mps * (z / t.hub_height_m) ** shear_exponent if shear_exponent else np.full(z.size, float(wind_mps))
+    omega = rpm * np.pi / 30.0
+    vx, vy = rotor.inflow(u - hub_velocity_mps, omega, psi)
+    thrust, torque, _, _, _ = rotor.loads(vx, vy, math.radians(pitch_deg), warm=warm)
+    thrust /= rotor.n_sets
+    torque /= rotor.n_sets
+    power = torque * omega
+    q = 0.5 * t.air_density_kg_m3 * wind_mps ** 2 * t.swept_area_m2
+    ct = thrust / q if wind_mps > 0 else 0.0
+    cp = power / (q * wind_mps) if wind_mps > 0 else 0.0
+    return RotorLoads(thrust_N=thrust, torque_Nm=torque, power_W=power, ct=ct, cp=cp, wind_mps=float(wind_mps),
+                      rotor_speed_rpm=float(rpm), pitch_deg=float(pitch_deg))
+
+
+def operating_point(turbine, wind_mps: float, **kwargs):
+    """Steady operating point with the baseline controller's laws (see ``aero.operating_point``)."""
+    from aero.operating_point import operating_point as _op
+
+    return _op(turbine, wind_mps, **kwargs)

@@ -1,0 +1,138 @@
+"""The aerodynamic numerical substructure in time: rotor BEM + rigid drivetrain + baseline controller.
+
+``step(hub_velocity_mps)`` advances one full-scale step ``dt_s``:
+1. every blade element samples the wind at its rotating position (azimuth advanced with the rotor; heights from
+   precone and tilt about the hub height) through the wind object's ``u_at(t, y, z)``;
+2. the relative wind is the wind minus the hub (tower-top) fore-aft velocity, projected on each coned, tilted
+   blade (``RotorBEM.inflow``); the BEM is solved for all 3 x N elements at once, warm-started;
+3. the controller sees the generator speed and sets generator torque and pitch; the drivetrain integrates.
+The returned sample holds the thrust computed at the start of the step from the state at time ``time_s``.
+Full scale, SI. Any wind object with ``u_at``, ``hub_height_m``, ``mean_mps`` and ``hub_u`` works.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from aero.bem import RotorBEM
+from aero.controller import BaselineController
+from aero.drivetrain import RigidDrivetrain
+from aero.operating_point import operating_point
+
+
+@dataclass(frozen=True)
+class AeroSample:
+    """One step's output (full scale). ``thrust_N`` is the aerodynamic thrust along the shaft."""
+
+    thrust_N: float
+    torque_Nm: float
+    power_W: float
+    rotor_speed_rpm: float
+    pitch_deg: float
+    hub_wind_mps: float
+    gen_torque_Nm: float
+    time_s: float
+
+
+class AeroSubstructure:
+    """NREL 5 MW rotor in a wind field, stepped in full-scale time.
+
+    - ``pitch_control=False``: the pitch stays at the steady operating-point pitch of the wind's mean speed (the
+      paper's 18 m/s test without pitch control: at 0 deg the rotor would overspeed); the torque law still runs.
+    - ``fixed_rpm``: the rotor turns at this speed (no drivetrain dynamics); the pitch stays at the operating-point
+      pitch; ``gen_torque_Nm`` reports the torque that holds the speed (aero torque / N).
+    - ``initial``: an ``OperatingPoint`` (or any object with ``rotor_speed_rpm`` and ``pitch_deg``) to start from;
+      default: the steady operating point at the wind's mean speed.
+    """
+
+    def __init__(self, turbine, wind, dt_s: float, *, pitch_control: bool = True, fixed_rpm: float | None = None,
+                 initial=None, azimuth0_rad: float = 0.0):
+        if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and 0.0 < dt_s <= 1.0):
+            raise ValueError(f"dt_s must be in (0, 1] s (full scale), got {dt_s}")
+        for name in ("u_at", "hub_u"):
+            if not callable(getattr(wind, name, None)):
+                raise ValueError(f"wind object must provide {name}(...)")
+        mean = float(wind.mean_mps)
+        if not (math.isfinite(mean) and 0.0 < mean <= 60.0):
+            raise ValueError(f"wind.mean_mps must be in (0, 60] m/s, got {mean}")
+        if fixed_rpm is not None and not (math.isfinite(fixed_rpm) and 0.0 <= fixed_rpm <= 30.0):
+            raise ValueError(f"fixed_rpm must be in [0, 30] rpm, got {fixed_rpm}")
+        self.turbine = turbine
+        self.wind = wind
+        self.dt_s = float(dt_s)
+        self.pitch_control = bool(pitch_control) and fixed_rpm is None
+        self.fixed_rpm = None if fixed_rpm is None else float(fixed_rpm)
+        self.azimuth0_rad = float(azimuth0_rad)
+        self.initial = initial if initial is not None else operating_point(turbine, mean)
+        for name in ("rotor_speed_rpm", "pitch_deg"):
+            if not math.isfinite(getattr(self.initial, name, math.nan)):
+                raise ValueError(f"initial.{name} must be a finite number")
+        self.rotor = RotorBEM(turbine, n_sets=1)
+        self.drivetrain = RigidDrivetrain(turbine.drivetrain)
+        self.controller = BaselineController(turbine.controller, self.dt_s, pitch_control=self.pitch_control)
+        n = self.rotor._r.size
+        self._u = np.empty(n)
+        self._psi_offsets = self.rotor.blade_azimuths(0.0).copy()
+        self.reset()
+
+    @property
+    def initial_thrust_N(self) -> float:
+        """Thrust at time 0 in the initial state (operating point of the mean wind, tower at rest), in this wind
+        field (with its shear), to preload the tower before the first step."""
+        return self._initial_thrust
+
+    def reset(self) -> None:
+        """Back to the initial state: time 0, initial rotor speed and pitch, azimuth ``azimuth0_rad``."""
+        rpm0 = self.fixed_rpm if self.fixed_rpm is not None else float(self.initial.rotor_speed_rpm)
+        omega0 = rpm0 * math.pi / 30.0
+        pitch0 = math.radians(float(self.initial.pitch_deg))
+        self.drivetrain.reset(omega0, self.azimuth0_rad)
+        n_gear = self.turbine.drivetrain.gearbox_ratio
+        gen_t0 = getattr(self.initial, "gen_torque_Nm", None)
+        self.controller.reset(omega0 * n_gear, pitch0, gen_t0)
+        self.time_s = 0.0
+        self.rotor.phi = None
+        psi = self._psi_offsets + self.drivetrain.azimuth_rad
+        vx, vy = self.rotor.inflow(self._sample_wind(psi), omega0, psi)
+        self._initial_thrust = self.rotor.loads(vx, vy, pitch0, warm=False)[0]
+
+    def _sample_wind(self, psi: np.ndarray) -> np.ndarray:
+        y, z = self.rotor.element_positions(psi)
+        u = np.asarray(self.wind.u_at(self.time_s, y, z), dtype=float)
+        if u.shape != y.shape:
+            raise ValueError(f"wind.u_at returned shape {u.shape}, expected {y.shape}")
+        if not np.all(np.isfinite(u)):
+            raise ValueError(f"wind field has non-finite speed at t = {self.time_s:.6g} s")
+        if np.any(u < 0.0):
+            raise ValueError(f"wind speed must be >= 0 m/s, got {u.min():.6g} m/s at t = {self.time_s:.6g} s")
+        return u
+
+    def step(self, hub_velocity_mps: float) -> AeroSample:
+        """Advance one step with the tower-top fore-aft velocity ``hub_velocity_mps`` (m/s, full scale, downwind +)."""
+        v_hub = float(hub_velocity_mps)
+        if not math.isfinite(v_hub) or abs(v_hub) > 50.0:
+            raise ValueError(f"hub_velocity_mps must be finite and within +-50 m/s, got {hub_velocity_mps}")
+        dtr = self.drivetrain
+        omega = dtr.omega_rad_s
+        psi = self._psi_offsets + dtr.azimuth_rad
+        u = self._sample_wind(psi)
+        np.subtract(u, v_hub, out=self._u)
+        pitch = self.controller.pitch_rad
+        vx, vy = self.rotor.inflow(self._u, omega, psi)
+        thrust, torque, _, _, _ = self.rotor.loads(vx, vy, pitch, warm=True)
+        n_gear = self.turbine.drivetrain.gearbox_ratio
+        if self.fixed_rpm is not None:
+            gen_torque = torque / n_gear * self.turbine.drivetrain.gearbox_efficiency
+            dtr.azimuth_rad = (dtr.azimuth_rad + self.dt_s * omega) % (2.0 * math.pi)
+        else:
+            gen_torque, _ = self.controller.step(omega * n_gear)
+            dtr.step(torque, gen_torque, self.dt_s)
+        sample = AeroSample(thrust_N=thrust, torque_Nm=torque, power_W=torque * omega,
+                            rotor_speed_rpm=omega * 30.0 / math.pi, pitch_deg=math.degrees(pitch),
+                            hub_wind_mps=float(self.wind.hub_u(self.time_s)), gen_torque_Nm=gen_torque,
+                            time_s=self.time_s)
+        self.time_s += self.dt_s
+        return sample
