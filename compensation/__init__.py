@@ -1,4 +1,22 @@
-"""Delay compensators for force-controlled hybrid tests: pure discrete-time numerics (numpy only).
+"""Delay compensators for force-controlled hybrid tests: pure discrete-time numerics (numpy/scipy only).
 
 A lab can call these from its own loop; nothing here knows MuJoCo, aerodynamics or scaling.
+Timing convention: ``command(desired_next=f(i+1), measured=m(i)) -> c(i+1)``; see compensation.base.
 """
+
+from compensation.adaptive import AdaptiveCompensator, PaperAdaptiveCompensator, regression_rows, schur_stable
+from compensation.atsc import ATSCCompensator
+from compensation.base import Compensator
+from compensation.factory import NAMES, make_compensator
+from compensation.loading import (FirstOrderLag, FractionalDelay, LoadingSystem, MeasurementNoise,
+                                  SecondOrderLag)
+from compensation.none import NoCompensation
+from compensation.polynomial import PolynomialCompensator, lagrange_extrapolation_coefficients, noise_gain
+from compensation.rls import RecursiveLeastSquares, offline_start
+
+__all__ = [
+    "ATSCCompensator", "AdaptiveCompensator", "Compensator", "FirstOrderLag", "FractionalDelay", "LoadingSystem",
+    "MeasurementNoise", "NAMES", "NoCompensation", "PaperAdaptiveCompensator", "PolynomialCompensator",
+    "RecursiveLeastSquares", "SecondOrderLag", "lagrange_extrapolation_coefficients", "make_compensator",
+    "noise_gain", "offline_start", "regression_rows", "schur_stable",
+]

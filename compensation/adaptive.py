@@ -1,0 +1,323 @@
+"""Adaptive delay compensation from an online-identified inverse loading-system model (paper Sec. 2.2).
+
+Two forms share one implementation, differing in the *lead* d (steps between a command and the
+measurement it is regressed against) and in the guards:
+
+* ``adaptive-paper`` (:class:`PaperAdaptiveCompensator`): eqs. (3)-(17) as printed, d = 0. The model
+  (3) regresses the command c_i on c_{i-1..i-p} and on m_i..m_{i-q+1}; the command law (15)-(17) puts
+  the desired force f_{i+1} in place of m_{i+1}. With a loading delay of eta > 1 steps, m_i has not yet
+  responded to c_i, so (3) cannot represent the loading system and (16) has no look-ahead.
+* ``adaptive`` (:class:`AdaptiveCompensator`, the default): the delay-aligned form. With d ~ eta the
+  model is
+      c_{i-d} = sum_{j=1..p} th_c^j c_{i-d-j} + sum_{l=1..q} th_m^l m_{i+1-l}                  (A1)
+  (the inverse of an ARX loading model with a d-step dead time), updated by RLS when m_i arrives, and
+  the command law shifts it d+1 steps ahead,
+      c_{i+1} = sum_j th_c^j c_{i+1-j} + sum_l th_m^l X_{i+d+2-l},                           (A2)
+  X_t = f_t (t = i+1, the new desired force), f^_t (t > i+1: desired force extrapolated by a
+  low-order Lagrange polynomial), m_t (t <= i: already measured). (A2) is a recursion in c, stable
+  only if the roots of z^p - th_c^1 z^(p-1) - ... - th_c^p lie inside the unit circle; the root
+  radius is checked every step and the last parameters that passed are used if it fails.
+See docs/compensators.md for the derivation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from compensation.base import Compensator, check_int, check_positive, check_range
+from compensation.polynomial import lagrange_extrapolation_coefficients, noise_gain
+from compensation.rls import RecursiveLeastSquares, offline_start
+
+
+def regression_rows(commands, measured, *, p: int, q: int, lead: int):
+    """Rows of model (A1) from an identification record: Y_i = c_{i-d},
+    phi_i = [c_{i-d-1}, ..., c_{i-d-p}, m_i, ..., m_{i-q+1}] for every i with a complete row.
+    With lead = 0 these are the rows of eqs. (3)-(5) and (11)."""
+    c = np.asarray(commands, dtype=float).reshape(-1)
+    m = np.asarray(measured, dtype=float).reshape(-1)
+    if c.shape != m.shape:
+        raise ValueError(f"identification: command and measured histories differ in length ({c.size} vs {m.size})")
+    d = lead
+    i0 = max(d + p, q - 1)
+    idx = np.arange(i0, c.size)
+    if idx.size == 0:
+        raise ValueError(f"identification record too short: {c.size} samples, need > {i0}")
+    cols = [c[idx - d - j] for j in range(1, p + 1)] + [m[idx - l] for l in range(q)]
+    return np.column_stack(cols), c[idx - d]
+
+
+def schur_stable(a, radius: float = 1.0) -> bool:
+    """True if all roots of z^p + a_1 z^(p-1) + ... + a_p lie strictly inside |z| < radius.
+
+    Schur-Cohn test by the step-down (reverse Levinson) recursion: the polynomial is stable iff every
+    reflection coefficient has magnitude < 1 (e.g. Proakis & Manolakis, *Digital Signal Processing*,
+    Sec. 3.6.7). Roots scale with z -> z/radius by a_j -> a_j / radius^j."""
+    p = len(a)
+    if p == 0:
+        return True
+    b = [float(a[j]) / radius ** (j + 1) for j in range(p)]
+    for m in range(p, 0, -1):
+        k = b[m - 1]
+        if not (abs(k) < 1.0):
+            return False
+        den = 1.0 - k * k
+        b = [(b[j] - k * b[m - 2 - j]) / den for j in range(m - 1)]
+    return True
+
+
+class AdaptiveCompensator(Compensator):
+    """Delay-aligned adaptive compensator (the default ``adaptive``).
+
+    Parameters
+    ----------
+    dt, tau : exchange period and loading delay (same unit).
+    p, q : numbers of command and measurement parameters (>= 1). p = 1, q = 1 represents a linearly
+        interpolated fractional delay exactly, p = 2, q = 3 (default) adds a first-order lag (FOH).
+    forgetting : RLS lambda in [0.9, 1].
+    lead : d, whole steps between a command and the measurement regressed on it. Default: with
+        identification data, chosen from them (see ``_choose_lead``); without, the integer nearest eta,
+        at least 1 (floor(eta) = 2 at eta = 2.2).
+    predictor_order : degree of the Lagrange extrapolation of the desired force over the d steps
+        beyond f(i+1) that (A2) needs (0..3).
+    identification : (command_history, measured_history) of an offline test for the start (9)-(11).
+        Without it the start is a pure d-step delay with a loose covariance (flagged).
+    trace_factor : trace(P) bound = trace_factor * max(1, (1 - lambda) L) * trace(P0), L the number of
+        identification rows ((1 - lambda) L P0 is about the steady covariance under forgetting with the
+        identification record's excitation); None disables the bound.
+    stability_radius : largest accepted root radius of the command polynomial (0 < r <= 1).
+    cond_max : condition-number bound of the offline start before it is regularised.
+    force_limit, rate_limit : optional actuator limits (see Compensator).
+    """
+
+    name = "adaptive"
+    _check_stability_default = True
+
+    def __init__(self, dt: float, tau: float, *, p: int = 2, q: int = 3, forgetting: float = 0.999,
+                 lead: int | None = None, predictor_order: int = 2, identification=None,
+                 trace_factor: float | None = 100.0, stability_radius: float = 0.98,
+                 cond_max: float = 1e12, check_stability: bool | None = None, **limits):
+        super().__init__(dt, tau, **limits)
+        self.p = check_int("p", p, 1)
+        self.q = check_int("q", q, 1)
+        self.forgetting = check_range("forgetting (lambda)", forgetting, 0.9, 1.0)
+        self._auto_lead = lead is None
+        self.lead = max(1, int(math.floor(self.eta + 0.5))) if lead is None else check_int("lead", lead, 0)
+        self.predictor_order = check_int("predictor_order", predictor_order, 0, 3)
+        self.trace_factor = check_positive("trace_factor", trace_factor, allow_none=True)
+        self.stability_radius = check_range("stability_radius", stability_radius, 1e-6, 1.0)
+        self.cond_max = check_positive("cond_max", cond_max)
+        self.check_stability = self._check_stability_default if check_stability is None else bool(check_stability)
+        n = self.p + self.q
+        self._ident = identification
+        if self._auto_lead and identification is not None:
+            self.lead = self._choose_lead(identification)
+        d = self.lead
+        r = self.predictor_order
+        # predictor rows: E[s] gives f^_{i+1+s} from [f_{i+1}, f_i, ..., f_{i+1-r}] for s = 0..d
+        self._E = np.vstack([lagrange_extrapolation_coefficients(r, float(s)) for s in range(d + 1)])
+        # the l-th measurement parameter (l = 1..q) looks at X_{i+d+2-l}: future (desired) if l <= d+1
+        self._n_future = min(self.q, d + 1)
+        self._future_rows = self._E[[d + 1 - l for l in range(1, self._n_future + 1)]]
+        self._fir = np.empty(r + 1)
+        self._theta0, self._P0, self._start_info = self._start(identification)
+        self._rls = RecursiveLeastSquares(n, self.forgetting, theta0=self._theta0, P0=self._P0)
+        self._C = np.empty(self.p + d + 1)   # c_i, c_{i-1}, ...   (commands sent)
+        self._M = np.empty(max(self.q, 1))   # m_i, m_{i-1}, ...
+        self._D = np.empty(r + 1)            # f_{i+1}, f_i, ...
+        self._phi = np.empty(n)
+        self._theta_good = np.empty(n)
+        self.reset()
+
+    # -- start (9)-(11) -----------------------------------------------------------------------------
+    def _start(self, identification):
+        n = self.p + self.q
+        if identification is None:
+            theta0 = np.zeros(n)
+            theta0[self.p] = 1.0   # pure d-step delay: c_{i-d} = m_i
+            return theta0, None, {"cond": math.nan, "regularised": 0.0, "rows": 0.0, "identified": 0.0}
+        try:
+            cmd, meas = identification
+        except (TypeError, ValueError):
+            raise ValueError("identification must be a pair (command_history, measured_history)") from None
+        Phi, Y = regression_rows(cmd, meas, p=self.p, q=self.q, lead=self.lead)
+        theta0, P0, info = offline_start(Phi, Y, cond_max=self.cond_max)
+        info["identified"] = 1.0
+        return theta0, P0, info
+
+    def _choose_lead(self, identification) -> int:
+        """Automatic lead from the identification record: among d = d0 .. d0 + 3 (d0 = max(1, floor(eta)))
+        the d whose offline fit has a stable command polynomial and the smallest residual. The loading
+        system's own dynamics (a force-loop lag) add to the transport delay tau, and a lead shorter than
+        the effective delay makes the inverse model non-minimum-phase (unstable recursion)."""
+        cmd, meas = identification
+        d0 = max(1, int(math.floor(self.eta)))
+        best, best_res = d0, math.inf
+        for d in range(d0, d0 + 4):
+            try:
+                Phi, Y = regression_rows(cmd, meas, p=self.p, q=self.q, lead=d)
+                theta, _, _ = offline_start(Phi, Y, cond_max=self.cond_max)
+            except ValueError:
+                continue
+            if not schur_stable([-theta[j] for j in range(self.p)], self.stability_radius):
+                continue
+            res = float(np.sqrt(np.mean((Y - Phi @ theta) ** 2)))
+            if res < 0.999 * best_res:     # prefer the shorter lead unless a longer one fits better
+                best, best_res = d, res
+        return best
+
+    def reset(self) -> None:
+        if hasattr(self, "_rls"):
+            self._rls.reset()
+            self._set_trace_bound(self._P0)
+        super().reset()
+
+    def _set_trace_bound(self, P0) -> None:
+        if self.trace_factor is None or P0 is None:
+            self._rls.trace_max = None
+            return
+        L = max(1.0, self._start_info["rows"])
+        self._rls.trace_max = self.trace_factor * max(1.0, (1.0 - self.forgetting) * L) * float(np.trace(P0))
+
+    def _reset(self) -> None:
+        self._n_seen = 0
+        self._n_valid_m = 0          # consecutive good measurements (a NaN blocks rows that contain it)
+        self._n_unstable = 0
+        self._flag_unstable = False
+        self._have_good = False
+        self._flag_fallback = False
+        self._n_fallback = 0
+        self._C.fill(0.0)
+        self._M.fill(0.0)
+        self._D.fill(0.0)
+
+    # -- one exchange -------------------------------------------------------------------------------
+    def _step(self, desired_next: float, measured: float, measured_ok: bool) -> float:
+        C, M, D = self._C, self._M, self._D
+        p, q, d = self.p, self.q, self.lead
+        if self._n_seen == 0:
+            # flat start: before the test the system rested at the first desired force
+            C.fill(desired_next)
+            M.fill(measured if measured_ok else desired_next)
+            D.fill(desired_next)
+            if self._P0 is None:
+                # no identification: a loose start, as if ~10 samples of this magnitude had been seen
+                s = max(abs(desired_next), 1e-12)
+                P0 = np.eye(p + q) / (10.0 * s * s)
+                self._rls.reset(P0=P0)
+                self._P0 = P0
+                self._start_info["rows"] = 10.0
+                self._set_trace_bound(P0)
+            self._mark_if_stable(self._rls.theta)
+        else:
+            M[1:] = M[:-1]
+            M[0] = measured
+            D[1:] = D[:-1]
+            D[0] = desired_next
+        self._n_valid_m = self._n_valid_m + 1 if measured_ok else 0
+        # RLS update (7)-(8) on the row that m_i completes: y = c_{i-d}, phi = [c_{i-d-1..i-d-p}, m_i..m_{i-q+1}]
+        if self._n_seen > d + p and self._n_valid_m >= q:
+            phi = self._phi
+            phi[:p] = C[d + 1:d + 1 + p]
+            phi[p:] = M[:q]
+            self._rls.update(phi, C[d])
+        theta = self._rls.theta
+        self._flag_unstable = False
+        if self.check_stability:
+            if self._mark_if_stable(theta):
+                th = theta
+            else:
+                self._flag_unstable = True
+                self._n_unstable += 1
+                th = self._theta_good if self._have_good else None
+        else:
+            th = theta
+        self._n_seen += 1
+        self._flag_fallback = th is None
+        if th is None:
+            # no stable parameters yet: plain polynomial extrapolation of the desired force (Sec. 2.1)
+            self._n_fallback += 1
+            return float(self._E[-1] @ D) if d > 0 else desired_next
+        # command law (A2) / (16)
+        c = float(np.dot(th[:p], C[:p]))
+        nf = self._n_future
+        np.dot(th[p:p + nf], self._future_rows, out=self._fir)
+        c += float(np.dot(self._fir, D))
+        if q > nf:
+            c += float(np.dot(th[p + nf:], M[:q - nf]))
+        return c
+
+    def _mark_if_stable(self, theta) -> bool:
+        # command polynomial z^p - th_c^1 z^(p-1) - ... - th_c^p
+        if schur_stable([-theta[j] for j in range(self.p)], self.stability_radius):
+            self._theta_good[:] = theta
+            self._have_good = True
+            return True
+        return False
+
+    def _commit(self, command: float) -> None:
+        C = self._C
+        C[1:] = C[:-1]
+        C[0] = command
+
+    # -- logging ------------------------------------------------------------------------------------
+    def _estimates(self) -> dict[str, float]:
+        th = self._rls.theta
+        out = {f"theta_{k}": float(v) for k, v in enumerate(th)}
+        c_poly = np.concatenate(([1.0], -th[:self.p]))        # C(z^-1) = 1 - sum th_c^j z^-j
+        m_poly = th[self.p:]                                  # M(z^-1) = sum th_m^l z^-(l-1)
+        c1, m1 = float(c_poly.sum()), float(m_poly.sum())
+        if abs(c1) > 1e-12 and abs(m1) > 1e-12:
+            delay = self.lead + float(np.arange(c_poly.size) @ c_poly) / c1 - float(np.arange(m_poly.size) @ m_poly) / m1
+            gain = c1 / m1
+        else:
+            delay = gain = math.nan                           # model has no defined DC gain
+        out.update({
+            "delay_steps": delay,
+            "delay_s": delay * self.dt if math.isfinite(delay) else math.nan,
+            "dc_gain": gain,
+            "lead_steps": float(self.lead),
+            "noise_gain": self._noise_gain(),
+            "trace_P": float(np.trace(self._rls.P)),
+            "trace_clipped": float(self._rls.trace_clipped),
+            "n_trace_clips": float(self._rls.n_trace_clips),
+            "unstable_recursion": float(self._flag_unstable),
+            "n_unstable": float(self._n_unstable),
+            "fallback": float(self._flag_fallback),
+            "n_fallback": float(self._n_fallback),
+            "start_cond": float(self._start_info["cond"]),
+            "start_regularised": float(self._start_info["regularised"]),
+            "start_identified": float(self._start_info["identified"]),
+        })
+        return out
+
+    def _noise_gain(self, n_impulse: int = 512) -> float:
+        """2-norm of the impulse response from white noise on the desired force to the command,
+        with the current parameters (FIR part of (A2) through 1/C(z)); inf if C(z) is unstable."""
+        th = self._rls.theta
+        p, nf = self.p, self._n_future
+        fir = th[p:p + nf] @ self._future_rows
+        if not schur_stable([-th[j] for j in range(p)], 1.0):
+            return math.inf
+        h = np.zeros(n_impulse)
+        h[:fir.size] = fir
+        for k in range(n_impulse):                 # h_k += sum_j th_c^j h_{k-j}
+            for j in range(1, min(p, k) + 1):
+                h[k] += th[j - 1] * h[k - j]
+        return noise_gain(h)
+
+
+class PaperAdaptiveCompensator(AdaptiveCompensator):
+    """Eqs. (3)-(17) read literally (``adaptive-paper``): lead 0, no stability check, no trace bound,
+    by default. NaN input and actuator limits are still guarded (the base class does that)."""
+
+    name = "adaptive-paper"
+    _check_stability_default = False
+
+    def __init__(self, dt: float, tau: float, *, p: int = 2, q: int = 3, forgetting: float = 0.999,
+                 identification=None, trace_factor: float | None = None, **kw):
+        if "lead" in kw:
+            raise ValueError("adaptive-paper has no lead parameter (eq. 3 regresses on the current measurement)")
+        super().__init__(dt, tau, p=p, q=q, forgetting=forgetting, lead=0, identification=identification,
+                         trace_factor=trace_factor, **kw)
