@@ -1,0 +1,203 @@
+"""rerun streaming: a headless recording is valid (``rerun rrd verify``) and holds exactly the result's values."""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
+
+from rthm_mj.hybrid import run_loop  # noqa: E402
+from rthm_mj.scaling import FROUDE_90  # noqa: E402
+from test_viz_synthetic import BODY_NAMES, synthetic_result  # noqa: E402
+from viz import rerun_sink as rs  # noqa: E402
+from viz.rrd_read import entity_paths, read_component, read_scalars  # noqa: E402
+
+
+def _rerun_exe() -> str:
+    exe = Path(sys.executable).with_name("rerun")
+    return str(exe) if exe.exists() else (shutil.which("rerun") or "rerun")
+
+
+def _stream(result, path, every=100, **kw):
+    """Feed a finished result to the sink the way run_loop does: rows [start, stop) every ``every`` rows."""
+    sink = rs.make_sink("save", str(path), **kw)
+    for run, record in (("test", result.test), ("reference", result.reference)):
+        for start in range(0, record.n, every):
+            sink.chunk(run, record, start, min(record.n, start + every))
+    sink.close()
+    sink.rec.disconnect()
+    return sink
+
+
+def _verify(path):
+    out = subprocess.run([_rerun_exe(), "rrd", "verify", str(path)], capture_output=True, text=True,
+                         env={**os.environ, "RERUN_TELEMETRY_ENABLED": "false"}, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+    return out
+
+
+def test_saved_recording_verifies_and_reads_back_the_result_values(tmp_path):
+    res = synthetic_result(1000)
+    path = tmp_path / "run.rrd"
+    sink = _stream(res, path, every=100)
+    assert sink.rows_sent == {"test": 1000, "reference": 1000}
+    _verify(path)
+    ents = entity_paths(path)
+    assert {"forces/test/FDes", "forces/test/FCmd", "forces/test/FMeas", "ec/test", "tower_top/reference",
+            "thrust/test/RotThrust", "rotor/wind/test", "comp/theta_0", "tower3d/test/block"} <= ents
+    t_model = res.test["Time_[s]"]
+    for run, record in (("test", res.test), ("reference", res.reference)):
+        for ch in ("FMeas_[N]", "RotThrust_[kN]", "TTDspFA_[m]", "Ec_[-]", "MdlTTAccFA_[m/s^2]"):
+            t, v = read_scalars(path, rs.entity_of(run, ch))
+            # float64 goes through unchanged; time is stored in ns and read back as a timedelta (1 us)
+            np.testing.assert_array_equal(v, record[ch])
+            np.testing.assert_allclose(t, t_model, atol=1e-6)
+    t, v = read_scalars(path, "comp/theta_0")
+    np.testing.assert_array_equal(v, res.test["Comp.theta_0"])
+    # the full-scale timeline: sqrt(90) times the model time (Froude), to 1 us
+    tf, _ = read_scalars(path, rs.entity_of("test", "RotThrust_[kN]"), timeline="t_full")
+    np.testing.assert_allclose(tf, t_model * math.sqrt(90.0), atol=1e-6)
+
+
+def test_tower_3d_view_is_the_body_positions_magnified_about_the_first_row(tmp_path):
+    res = synthetic_result(400)
+    path = tmp_path / "bodies.rrd"
+    _stream(res, path, every=100, magnify=20.0, body_every=5)
+    t, rows = read_component(path, "tower3d/test/bodies", "Points3D:positions")
+    pos = res.test.arrays["body_pos"]
+    keep = np.arange(0, 400, 5)
+    assert len(rows) == keep.size  # every 5th row
+    np.testing.assert_allclose(t, res.test["Time_[s]"][keep], atol=1e-6)
+    got = np.array([np.array(r, dtype=float) for r in rows])
+    want = pos[0] + 20.0 * (pos[keep] - pos[0])
+    want[:, :, 2] = pos[keep][:, :, 2]
+    # positions travel as float32 (rerun's Vec3D): 1e-6 m relative to ~1 m coordinates
+    np.testing.assert_allclose(got, want, atol=2e-6)
+    _, blocks = read_component(path, "tower3d/test/block", "Boxes3D:centers")
+    np.testing.assert_allclose(np.array(blocks, dtype=float)[:, 0], want[:, BODY_NAMES.index("top_block")],
+                               atol=2e-6)
+    # the reference tower is drawn beside the test tower
+    _, rrows = read_component(path, "tower3d/reference/bodies", "Points3D:positions")
+    assert np.array(rrows[0], dtype=float)[0, 1] == pytest.approx(rs.REFERENCE_OFFSET_M, abs=1e-6)
+
+
+# ----------------------------------------------------------------------------- the real loop's chunk protocol
+class _Aero:
+    """Stand-in rotor: thrust 700 kN + 3P ripple, full-scale step 0.01 * sqrt(90) s."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def step(self, v):
+        self.t += 0.01 * math.sqrt(90.0)
+        thrust = 700e3 + 20e3 * math.sin(2 * math.pi * 0.605 * self.t) - 1e5 * v
+        return SimpleNamespace(thrust_N=thrust, torque_Nm=4.1e6, power_W=5e6, rotor_speed_rpm=12.1, pitch_deg=0.0,
+                               hub_wind_mps=11.4, gen_torque_Nm=4.3e4, time_s=self.t)
+
+
+class _Phys:
+    """Stand-in tower: first-order response of the top to the applied force (model scale)."""
+
+    def __init__(self):
+        self.t, self.x, self.v, self.f = 0.0, 0.0, 0.0, 0.0
+
+    def apply_ideal_force(self, f):
+        self.f = f
+
+    set_command = apply_ideal_force
+
+    def advance(self):
+        self.t += 0.01
+        x_new = self.x + 0.1 * (self.f / 200.0 - self.x)
+        self.v, self.x = (x_new - self.x) / 0.01, x_new
+
+    def read(self):
+        return SimpleNamespace(time_s=self.t, load_cell_N=self.f, top_disp_m=self.x, top_vel_mps=self.v,
+                               top_acc_mps2=0.0)
+
+
+class _Comp:
+    estimates = {"gain": 1.0}
+
+    def command(self, desired, measured):
+        self.estimates = {"gain": 1.0 + 0.001 * measured}
+        return desired
+
+
+class _Spy(rs.RerunSink):
+    def __init__(self, rec):
+        super().__init__(rec)
+        self.calls = []
+
+    def chunk(self, run, record, start, stop):
+        self.calls.append((run, start, stop, record.status))
+        super().chunk(run, record, start, stop)
+
+
+def test_run_loop_streams_chunks_during_the_run(tmp_path):
+    import rerun as rr
+
+    rec = rr.RecordingStream(rs.APP_ID)
+    path = tmp_path / "loop.rrd"
+    rec.save(path)
+    spy = _Spy(rec)
+    records = {}
+    for run, comp in (("test", _Comp()), ("reference", None)):
+        records[run] = run_loop(_Phys(), _Aero(), 450, scale=FROUDE_90, compensator=comp, run_name=run, sink=spy)
+    spy.close()
+    rec.disconnect()
+    # every 100 exchanges while running, then the rest once at the end
+    assert [(r, a, b) for r, a, b, _ in spy.calls if r == "test"] == [
+        ("test", 0, 100), ("test", 100, 200), ("test", 200, 300), ("test", 300, 400), ("test", 400, 450)]
+    assert spy.calls[0][3] == "running" and spy.calls[4][3] == "completed"
+    _verify(path)
+    for run in ("test", "reference"):
+        _, v = read_scalars(path, rs.entity_of(run, "RotThrust_[kN]"))
+        np.testing.assert_array_equal(v, records[run]["RotThrust_[kN]"])
+    _, g = read_scalars(path, "comp/gain")
+    np.testing.assert_array_equal(g, records["test"]["Comp.gain"])
+
+
+@pytest.mark.parametrize(
+    "mode, target, match",
+    [("show", None, "spawn, save, connect, serve"), ("save", None, "needs a file name"),
+     ("save", "x.txt", r"\.rrd"), ("spawn", "x", "takes no argument")],
+)
+def test_bad_rerun_modes_are_refused(mode, target, match):
+    with pytest.raises(ValueError, match=match):
+        rs.make_sink(mode, target)
+
+
+def test_sink_from_args_and_bad_sink_parameters(tmp_path):
+    assert rs.sink_from_args(None) is None
+    with pytest.raises(ValueError, match="MODE"):
+        rs.sink_from_args(["save", "a.rrd", "b"])
+    with pytest.raises(ValueError, match="magnify"):
+        rs.RerunSink(None, magnify=0.0)
+    with pytest.raises(ValueError, match="body_every"):
+        rs.RerunSink(None, body_every=0)
+    import argparse
+
+    p = argparse.ArgumentParser()
+    rs.add_rerun_argument(p)
+    assert p.parse_args(["--rerun", "save", "f.rrd"]).rerun == ["save", "f.rrd"]
+    sink = rs.sink_from_args(["save", str(tmp_path / "f.rrd")])
+    sink.close()
+    sink.rec.disconnect()
+    _verify(tmp_path / "f.rrd")
+
+
+def test_default_blueprint_builds():
+    bp = rs.default_blueprint(magnify=30.0)
+    import rerun.blueprint as rrb
+
+    assert isinstance(bp, rrb.Blueprint)

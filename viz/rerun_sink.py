@@ -1,0 +1,268 @@
+"""Live view of a hybrid test in rerun (0.41): a sink for ``rthm_mj.hybrid.run_loop`` that streams chunks.
+
+The loop calls ``sink.chunk(run, record, start, stop)`` every ~100 exchanges with the rows written since the last
+call; each call sends those rows of every channel with one ``send_columns`` per entity (per-sample ``log`` costs
+~0.1-0.4 ms, DESIGN.md section 5; a column costs about the same for 100 samples). Two timelines: ``t_model``
+(``Time_[s]``, model scale) and ``t_full`` (``TimeFull_[s]``, full scale).
+
+Entities (``run`` is ``test`` or ``reference``):
+
+==================================  ==============================================================  =========
+``forces/<run>/{FDes,FCmd,FMeas}``  desired / command / measured actuator force [N]                  model
+``ec/<run>``                        correlation error Ec = FMeas / FDes [-], eq. (18)                 -
+``thrust/<run>/{RotThrust,Des}``    rotor thrust applied / desired [kN]                               full
+``tower_top/<run>``                 tower-top fore-aft displacement [m]                               full
+``rotor/{wind,speed,pitch}/<run>``  hub wind [m/s], rotor speed [rpm], blade pitch [deg]              full
+``comp/<estimate>``                 the compensator's estimates (``Comp.*`` channels of the test)     -
+``channels/<run>/<name>``           every other channel, name with unit made path-safe               as named
+``tower3d/<run>/...``               tower line strip, body points, top block box, actuator rod [m]    model
+==================================  ==============================================================  =========
+
+The 3-D view draws ``record.arrays["body_pos"]`` (n, n_bodies, 3) with ``meta["body_names"]``: bodies whose name
+holds ``block`` are the top mass (a box), ``rod`` the actuator rod (a line from the rod to the block, the
+compliant link), the rest the tower segments (a thick line strip from the base up). Model-scale motions are
+millimetres on a ~1 m tower, so the horizontal motion is magnified ``magnify`` times about each body's position
+in the first streamed row (the title says by how much); the reference tower is drawn 0.4 m to the side.
+
+rerun is imported here only; nothing in the numerics imports this module.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+MODES = ("spawn", "save", "connect", "serve")
+APP_ID = "rthm-mj"
+RUNS = ("test", "reference")
+
+#: channel -> (panel, leaf) for the grouped panels; leaf None means ``<panel>/<run>`` itself
+GROUPED = {
+    "FDes_[N]": ("forces", "FDes"),
+    "FCmd_[N]": ("forces", "FCmd"),
+    "FMeas_[N]": ("forces", "FMeas"),
+    "Ec_[-]": ("ec", None),
+    "RotThrust_[kN]": ("thrust", "RotThrust"),
+    "RotThrustDes_[kN]": ("thrust", "RotThrustDes"),
+    "TTDspFA_[m]": ("tower_top", None),
+    "Wind1VelX_[m/s]": ("rotor/wind", None),
+    "RotSpeed_[rpm]": ("rotor/speed", None),
+    "BldPitch1_[deg]": ("rotor/pitch", None),
+}
+TIME_CHANNELS = ("Time_[s]", "TimeFull_[s]")
+_RUN_COLOR = {"test": (230, 120, 20), "reference": (40, 100, 220)}
+_FORCE_COLOR = {"FDes": (40, 100, 220), "FCmd": (40, 170, 60), "FMeas": (230, 120, 20)}
+REFERENCE_OFFSET_M = 0.4  # the reference tower is drawn beside the test tower (y, model-scale metres)
+
+
+def entity_of(run: str, channel: str) -> str:
+    """The entity path a channel of ``run`` is streamed to."""
+    if channel.startswith("Comp."):
+        return "comp/" + _safe(channel[5:])
+    if channel in GROUPED:
+        panel, leaf = GROUPED[channel]
+        return f"{panel}/{run}" + ("" if leaf is None else f"/{leaf}")
+    return f"channels/{run}/{_safe(channel)}"
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_")
+
+
+def _label(run: str, channel: str) -> str:
+    return channel if channel.startswith("Comp.") else f"{run}: {channel}"
+
+
+class RerunSink:
+    """Streams a growing RunRecord into a ``rerun.RecordingStream`` (see the module docstring).
+
+    ``body_every``: the 3-D view gets every ``body_every``-th row (the scalars get all rows).
+    """
+
+    def __init__(self, rec, *, magnify: float = 50.0, body_every: int = 5, block_half_size_m: float = 0.03):
+        if not (np.isfinite(magnify) and magnify > 0):
+            raise ValueError(f"magnify must be a finite number > 0, got {magnify}")
+        if isinstance(body_every, bool) or not isinstance(body_every, int) or body_every < 1:
+            raise ValueError(f"body_every must be an integer >= 1, got {body_every!r}")
+        if not block_half_size_m > 0:
+            raise ValueError(f"block_half_size_m must be > 0, got {block_half_size_m}")
+        self.rec = rec
+        self.magnify = float(magnify)
+        self.body_every = body_every
+        self.block_half = float(block_half_size_m)
+        self._styled: set[str] = set()
+        self._rest: dict[str, np.ndarray] = {}
+        self.rows_sent = {r: 0 for r in RUNS}
+
+    # ------------------------------------------------------------------ the Sink protocol
+    def chunk(self, run: str, record, start: int, stop: int) -> None:
+        import rerun as rr
+
+        if stop <= start:
+            return
+        ch = record.channels
+        times = {"t_model": np.asarray(ch["Time_[s]"][start:stop], dtype=float)}
+        if "TimeFull_[s]" in ch:
+            times["t_full"] = np.asarray(ch["TimeFull_[s]"][start:stop], dtype=float)
+        idx = [rr.TimeColumn(k, duration=v) for k, v in times.items()]
+        for name, values in ch.items():
+            if name in TIME_CHANNELS:
+                continue
+            if name.startswith("Comp.") and run != "test":
+                continue
+            path = entity_of(run, name)
+            if path not in self._styled:
+                self._style(path, run, name)
+            self.rec.send_columns(path, indexes=idx,
+                                  columns=rr.Scalars.columns(scalars=np.asarray(values[start:stop], dtype=float)))
+        self.rows_sent[run] = self.rows_sent.get(run, 0) + (stop - start)
+        pos = getattr(record, "arrays", {}).get("body_pos")
+        names = record.meta.get("body_names")
+        if pos is not None and names is not None and len(pos) >= stop:
+            self._bodies(run, rr, np.asarray(pos[start:stop], dtype=float), list(names), times, start)
+
+    def close(self) -> None:
+        """Flush what is buffered (the viewer or the file then holds everything sent)."""
+        self.rec.flush()
+
+    # ------------------------------------------------------------------ helpers
+    def _style(self, path: str, run: str, name: str) -> None:
+        import rerun as rr
+
+        leaf = path.rsplit("/", 1)[-1]
+        color = _FORCE_COLOR.get(leaf) if path.startswith("forces/") else _RUN_COLOR.get(run)
+        if name == "RotThrustDes_[kN]":
+            color = (150, 150, 150)
+        kw = {"names": _label(run, name)}
+        if color is not None and not name.startswith("Comp."):
+            kw["colors"] = [color]
+        self.rec.log(path, rr.SeriesLines(**kw), static=True)
+        self._styled.add(path)
+
+    def _bodies(self, run: str, rr, pos: np.ndarray, names: list[str], times: dict, start: int) -> None:
+        if pos.ndim != 3 or pos.shape[1] != len(names) or pos.shape[2] != 3:
+            raise ValueError(f"arrays['body_pos'] must have shape (n, {len(names)}, 3), got {pos.shape}")
+        keep = np.arange(pos.shape[0])[(np.arange(pos.shape[0]) + start) % self.body_every == 0]
+        if keep.size == 0:
+            return
+        pos = pos[keep]
+        idx = [rr.TimeColumn(k, duration=v[keep]) for k, v in times.items()]
+        if run not in self._rest:
+            self._rest[run] = pos[0].copy()
+            self._static_bodies(run, rr, names)
+        rest = self._rest[run]
+        shown = rest + self.magnify * (pos - rest)
+        shown[:, :, 2] = pos[:, :, 2]  # magnify the horizontal motion only
+        if run == "reference":
+            shown[:, :, 1] += REFERENCE_OFFSET_M
+        low = [n.lower() for n in names]
+        block = [i for i, n in enumerate(low) if "block" in n]
+        rod = [i for i, n in enumerate(low) if "rod" in n]
+        tower = [i for i in range(len(names)) if i not in block and i not in rod]
+        tower = sorted(tower, key=lambda i: rest[i, 2])
+        rows = shown.shape[0]
+        base = f"tower3d/{run}"
+        self.rec.send_columns(f"{base}/bodies", indexes=idx,
+                              columns=rr.Points3D.columns(positions=shown.reshape(-1, 3))
+                              .partition(lengths=[len(names)] * rows))
+        if tower:
+            strip = shown[:, tower + block[:1], :]
+            self.rec.send_columns(f"{base}/tower", indexes=idx,
+                                  columns=rr.LineStrips3D.columns(strips=list(strip)).partition(lengths=[1] * rows))
+        if block:
+            self.rec.send_columns(f"{base}/block", indexes=idx,
+                                  columns=rr.Boxes3D.columns(centers=shown[:, block[0], :]))
+        if rod and block:
+            link = shown[:, [rod[0], block[0]], :]
+            self.rec.send_columns(f"{base}/rod", indexes=idx,
+                                  columns=rr.LineStrips3D.columns(strips=list(link)).partition(lengths=[1] * rows))
+
+    def _static_bodies(self, run: str, rr, names: list[str]) -> None:
+        base = f"tower3d/{run}"
+        color = _RUN_COLOR.get(run, (128, 128, 128))
+        self.rec.log(f"{base}/bodies", rr.Points3D.from_fields(radii=[0.008], labels=names, show_labels=False),
+                     static=True)
+        self.rec.log(f"{base}/tower", rr.LineStrips3D.from_fields(radii=[0.006], colors=[color]), static=True)
+        h = self.block_half
+        self.rec.log(f"{base}/block", rr.Boxes3D.from_fields(half_sizes=[[h, h, h]], colors=[color],
+                                                             labels=[f"{run} block (motion x{self.magnify:g})"]),
+                     static=True)
+        self.rec.log(f"{base}/rod", rr.LineStrips3D.from_fields(radii=[0.004], colors=[(90, 90, 90)]), static=True)
+
+
+def default_blueprint(comp_names: tuple[str, ...] = (), magnify: float = 50.0):
+    """The default layout: forces and Ec, thrust and tower top, rotor, compensator estimates, the 3-D tower."""
+    import rerun.blueprint as rrb
+
+    ts = rrb.TimeSeriesView
+    views_force = rrb.Horizontal(
+        ts(origin="/forces", name="Actuator force: desired / command / measured [N] (model scale)"),
+        ts(origin="/ec", name="Ec = FMeas / FDes [-], eq. (18)"),
+    )
+    views_resp = rrb.Horizontal(
+        ts(origin="/thrust", name="Rotor thrust: test vs reference [kN] (full scale)"),
+        ts(origin="/tower_top", name="Tower-top displacement: test vs reference [m] (full scale)"),
+    )
+    views_rotor = rrb.Horizontal(
+        ts(origin="/rotor/wind", name="Hub wind [m/s] (full)"),
+        ts(origin="/rotor/speed", name="Rotor speed [rpm] (full)"),
+        ts(origin="/rotor/pitch", name="Blade pitch [deg] (full)"),
+    )
+    views_bottom = rrb.Horizontal(
+        ts(origin="/comp", name="Compensator estimates (Figs. 12/15)"),
+        rrb.Spatial3DView(origin="/tower3d", name=f"Tower, model scale (horizontal motion x{magnify:g})"),
+    )
+    return rrb.Blueprint(rrb.Vertical(views_force, views_resp, views_rotor, views_bottom,
+                                      row_shares=[1, 1, 0.7, 1.2]), collapse_panels=True)
+
+
+def make_sink(mode: str, target: str | None = None, *, recording_id: str | None = None, magnify: float = 50.0,
+              body_every: int = 5, stream=None) -> RerunSink:
+    """A RerunSink for ``mode``: ``spawn`` (opens the viewer), ``save FILE.rrd`` (headless), ``connect [URL]``
+    (a running viewer; default URL rerun's), ``serve`` (a gRPC server plus the web viewer; URLs on ``stream``)."""
+    if mode not in MODES:
+        raise ValueError(f"--rerun mode must be one of {', '.join(MODES)}, got {mode!r}")
+    if mode == "save" and not target:
+        raise ValueError("--rerun save needs a file name: --rerun save FILE.rrd")
+    if mode in ("spawn", "serve") and target:
+        raise ValueError(f"--rerun {mode} takes no argument, got {target!r}")
+    import rerun as rr
+
+    rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+    bp = default_blueprint(magnify=magnify)
+    if mode == "save":
+        path = Path(target)
+        if path.suffix != ".rrd":
+            raise ValueError(f"--rerun save: the file name must end in .rrd, got {target!r}")
+        if not path.parent.is_dir():
+            raise ValueError(f"--rerun save: folder does not exist: {path.parent}")
+        rec.save(path, default_blueprint=bp)
+    elif mode == "spawn":
+        rec.spawn(default_blueprint=bp)
+    elif mode == "connect":
+        rec.connect_grpc(target, default_blueprint=bp)
+    else:
+        url = rec.serve_grpc(default_blueprint=bp)
+        rr.serve_web_viewer(connect_to=url, open_browser=False)
+        print(f"rerun: serving {url} (web viewer on http://localhost:9090)", file=stream or sys.stderr)
+    return RerunSink(rec, magnify=magnify, body_every=body_every)
+
+
+def add_rerun_argument(parser) -> None:
+    """Add ``--rerun MODE [TARGET]`` to an argparse parser (for ``rthm run`` and ``rthm study``)."""
+    parser.add_argument(
+        "--rerun", nargs="+", metavar=("MODE", "TARGET"), default=None,
+        help="stream the run to rerun while it runs: spawn | save FILE.rrd | connect [URL] | serve",
+    )
+
+
+def sink_from_args(values: list[str] | None, **kw) -> RerunSink | None:
+    """The sink for the parsed ``--rerun`` values (None when the flag was not given)."""
+    if not values:
+        return None
+    if len(values) > 2:
+        raise ValueError(f"--rerun takes MODE [TARGET], got {' '.join(values)}")
+    return make_sink(values[0], values[1] if len(values) == 2 else None, **kw)
