@@ -284,8 +284,9 @@ class RotorBEM:
         phi = self.solve_phi(vx, vy, theta, warm=warm)
         cl, cd = self.table.lookup(phi - theta, self._offsets)
         active = self._live & (vx > 0.0) & (vy > 0.0)
-        _, a, ap, _ = inflow_residual(phi, vx, vy, theta, self._sigma_p, self._tip_c, self._hub_c, cl, cd,
-                                      **self._opts)
+        # inactive elements (no induction) get dummy positive velocities here; their a, a' are zeroed below
+        _, a, ap, _ = inflow_residual(phi, np.where(active, vx, 1.0), np.where(active, vy, 1.0), theta,
+                                      self._sigma_p, self._tip_c, self._hub_c, cl, cd, **self._opts)
         a = np.where(active, a, 0.0)
         ap = np.where(active, ap, 0.0)
         sphi, cphi = np.sin(phi), np.cos(phi)
