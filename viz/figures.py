@@ -1,0 +1,223 @@
+"""The paper's figures of one virtual RTHM test, as PNG files (matplotlib, Agg canvas; no pyplot state).
+
+==================  =====================================================================  ==================
+file                what it shows                                                           paper
+==================  =====================================================================  ==================
+forces.png          (a) close-up of desired / command / measured actuator force [N],       Figs. 3-5
+                    model scale, around the largest |Ec - 1|; (b) Ec = FMeas / FDes
+thrust.png          rotor thrust, test vs reference [kN], full scale, and a close-up        Fig. 9
+thrust_psd.png      Welch PSD of the thrust [kN^2/Hz], log-log, rotor 1P, 3P, 6P (from the  Fig. 10
+                    mean rotor speed) and the tower's first frequency marked
+tower_top.png       tower-top fore-aft displacement, test vs reference [m] full scale       Fig. 11
+                    (right axis: model scale [mm])
+estimates.png       the compensator's estimates (``Comp.*`` channels) over time             Figs. 12 / 15
+==================  =====================================================================  ==================
+
+The start-up transient (``config["metrics_skip_full_s"]``, full-scale seconds) is left out of the PSD and the Ec
+close-up search, as the metrics leave it out. Each ``*_figure`` function returns the Figure (tests read its data);
+``write_run_figures`` writes them all. Imported only by the CLI, never by the numerics.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from rthm_mj.metrics import psd
+from rthm_mj.result import HybridTestResult, RunRecord
+from rthm_mj.scaling import FROUDE_90
+
+#: First fore-aft frequency of the model tower [Hz, model scale]: paper Table 4 gives 3.15 Hz (0.33 Hz full scale
+#: / sqrt(90)) as the design value and 3.28 Hz (+3.96 %) for the built model's finite-element result. Used when
+#: the run's metadata does not carry the tuned model's own frequency (``meta["tower_f1_model_hz"]``).
+TOWER_F1_MODEL_HZ = {"design": 3.15, "as-built": 3.28}
+TEST_COLOR, REF_COLOR = "tab:orange", "tab:blue"
+
+
+def _figure(nrows=1, ncols=1, size=(9.0, 4.5), **kw):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
+    return fig, axes
+
+
+def _skip_rows(result: HybridTestResult) -> int:
+    skip_full = float(result.config.get("metrics_skip_full_s", 0.0) or 0.0)
+    tf = result.reference["TimeFull_[s]"]
+    return int(np.searchsorted(tf, tf[0] + skip_full)) if skip_full > 0 else 0
+
+
+def _check(result: HybridTestResult, needed: tuple[str, ...]) -> None:
+    for run_name, rec in (("test", result.test), ("reference", result.reference)):
+        missing = [k for k in needed if k not in rec.channels]
+        if missing:
+            raise ValueError(f"{run_name} record lacks channel(s) {', '.join(missing)}")
+        if rec.n < 16:
+            raise ValueError(f"{run_name} record has {rec.n} samples; figures need at least 16")
+
+
+def _common(result: HybridTestResult, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(time, test, reference) over the rows both records hold (a stopped test may be shorter)."""
+    n = min(result.test.n, result.reference.n)
+    return result.reference[_time_of(name)][:n], result.test[name][:n], result.reference[name][:n]
+
+
+def _time_of(name: str) -> str:
+    return "Time_[s]" if name in ("FDes_[N]", "FCmd_[N]", "FMeas_[N]", "Ec_[-]") or name.startswith("Mdl") \
+        else "TimeFull_[s]"
+
+
+def rotor_harmonics_hz(rotor_rpm_mean: float) -> dict[str, float]:
+    """The rotor's 1P, 3P (blade passing) and 6P frequencies [Hz] from its mean speed [rpm], full scale."""
+    if not (math.isfinite(rotor_rpm_mean) and rotor_rpm_mean > 0):
+        raise ValueError(f"rotor_rpm_mean must be a finite number > 0, got {rotor_rpm_mean}")
+    f1 = rotor_rpm_mean / 60.0
+    return {"1P": f1, "3P": 3 * f1, "6P": 6 * f1}
+
+
+def tower_frequency_full_hz(result: HybridTestResult) -> tuple[float, str]:
+    """(first tower frequency [Hz] at full scale, where it came from). Froude: f_full = f_model / sqrt(90)."""
+    f_model = result.test.meta.get("tower_f1_model_hz")
+    source = "tuned model"
+    if f_model is None:
+        variant = result.config.get("tower", "design")
+        f_model = TOWER_F1_MODEL_HZ.get(variant, TOWER_F1_MODEL_HZ["design"])
+        source = f"{variant} target"
+    return FROUDE_90.to_full("frequency", float(f_model)), source
+
+
+def closeup_window(result: HybridTestResult, width_model_s: float = 4.0) -> tuple[float, float]:
+    """A model-time window of ``width_model_s`` centred on the largest |Ec - 1| after the start-up transient."""
+    if not width_model_s > 0:
+        raise ValueError(f"width_model_s must be > 0, got {width_model_s}")
+    t, ec = result.test["Time_[s]"], result.test["Ec_[-]"]
+    k0 = _skip_rows(result)
+    err = np.abs(ec[k0:] - 1.0)
+    err[~np.isfinite(err)] = -1.0
+    tc = t[k0 + int(np.argmax(err))]
+    lo = max(t[0], min(tc - width_model_s / 2, t[-1] - width_model_s))
+    return float(lo), float(lo + width_model_s)
+
+
+def forces_figure(result: HybridTestResult, width_model_s: float = 4.0):
+    """Figs. 3-5: (a) close-up of FDes, FCmd, FMeas (model scale), (b) Ec history."""
+    _check(result, ("Time_[s]", "FDes_[N]", "FCmd_[N]", "FMeas_[N]", "Ec_[-]"))
+    rec = result.test
+    fig, ax = _figure(2, 1, size=(9.0, 6.5))
+    lo, hi = closeup_window(result, width_model_s)
+    t = rec["Time_[s]"]
+    sel = (t >= lo) & (t <= hi)
+    for name, label, ls, color in (("FDes_[N]", "desired $F_e$", "-", "k"),
+                                   ("FCmd_[N]", "command $F_c$", "--", "tab:green"),
+                                   ("FMeas_[N]", "measured $F_a$", "-", TEST_COLOR)):
+        ax[0, 0].plot(t[sel], rec[name][sel], ls=ls, color=color, label=label, lw=1.2)
+    ax[0, 0].set(xlabel="time [s] (model scale)", ylabel="actuator force [N] (model scale)",
+                 title=f"(a) close-up of the forces, compensator: {result.config.get('compensator')}")
+    ax[0, 0].legend(loc="best")
+    k0 = _skip_rows(result)
+    ax[1, 0].plot(t[k0:], (rec["Ec_[-]"][k0:] - 1.0) * 100.0, color=TEST_COLOR, lw=0.8)
+    ax[1, 0].axvspan(lo, hi, color="0.85", zorder=0, label="close-up window")
+    ax[1, 0].set(xlabel="time [s] (model scale)", ylabel="$E_c - 1 = F_a/F_e - 1$ [%]",
+                 title="(b) correlation error, eq. (18)")
+    ax[1, 0].legend(loc="best")
+    return fig
+
+
+def thrust_figure(result: HybridTestResult, width_full_s: float = 40.0):
+    """Fig. 9: rotor thrust of the test and the reference (full scale), whole record and a close-up."""
+    _check(result, ("TimeFull_[s]", "RotThrust_[kN]"))
+    t, test, ref = _common(result, "RotThrust_[kN]")
+    fig, ax = _figure(2, 1, size=(9.0, 6.5))
+    lo_m, _ = closeup_window(result, width_full_s / math.sqrt(FROUDE_90.lam))
+    lo = lo_m * math.sqrt(FROUDE_90.lam)
+    sel = (t >= lo) & (t <= lo + width_full_s)
+    for a, s in ((ax[0, 0], slice(None)), (ax[1, 0], sel)):
+        a.plot(t[s], ref[s], color=REF_COLOR, lw=1.0, label="reference simulation")
+        a.plot(t[s], test[s], color=TEST_COLOR, lw=1.0, label=f"test ({result.config.get('compensator')})")
+        a.set(xlabel="time [s] (full scale)", ylabel="rotor thrust [kN] (full scale)")
+        a.legend(loc="best")
+    ax[0, 0].set_title("rotor thrust RotThrust, test vs reference")
+    ax[1, 0].set_title("close-up")
+    return fig
+
+
+def thrust_psd_figure(result: HybridTestResult, segment_full_s: float | None = None):
+    """Fig. 10: PSD of the rotor thrust (log-log) with 1P, 3P, 6P and the tower frequency marked."""
+    _check(result, ("TimeFull_[s]", "RotThrust_[kN]", "RotSpeed_[rpm]"))
+    t, test, ref = _common(result, "RotThrust_[kN]")
+    k0 = _skip_rows(result)
+    dt = float(np.median(np.diff(t)))
+    fig, ax = _figure(size=(9.0, 5.0))
+    a = ax[0, 0]
+    for x, label, color in ((ref, "reference simulation", REF_COLOR),
+                            (test, f"test ({result.config.get('compensator')})", TEST_COLOR)):
+        f, p = psd(x[k0:], dt, segment_full_s)
+        a.loglog(f[1:], p[1:], color=color, lw=1.0, label=label)  # f = 0 cannot sit on a log axis
+    rpm = float(np.mean(result.test["RotSpeed_[rpm]"][k0:min(result.test.n, result.reference.n)]))
+    marks = rotor_harmonics_hz(rpm)
+    f_tower, src = tower_frequency_full_hz(result)
+    for (label, fm), color in zip(marks.items(), ("tab:green", "tab:red", "tab:purple")):
+        a.axvline(fm, color=color, ls="--", lw=0.9, label=f"{label} = {fm:.3f} Hz")
+    a.axvline(f_tower, color="k", ls=":", lw=1.2, label=f"tower f1 = {f_tower:.3f} Hz ({src})")
+    a.set(xlabel="frequency [Hz] (full scale)", ylabel="PSD of rotor thrust [kN$^2$/Hz] (full scale)",
+          title=f"rotor thrust PSD (Welch), mean rotor speed {rpm:.2f} rpm")
+    a.legend(loc="lower left", fontsize=8)
+    return fig
+
+
+def tower_top_figure(result: HybridTestResult):
+    """Fig. 11: tower-top fore-aft displacement of the test and the reference (full scale; model on the right)."""
+    _check(result, ("TimeFull_[s]", "TTDspFA_[m]"))
+    t, test, ref = _common(result, "TTDspFA_[m]")
+    fig, ax = _figure(size=(9.0, 4.5))
+    a = ax[0, 0]
+    a.plot(t, ref, color=REF_COLOR, lw=1.0, label="reference simulation")
+    a.plot(t, test, color=TEST_COLOR, lw=1.0, label=f"test ({result.config.get('compensator')})")
+    a.set(xlabel="time [s] (full scale)", ylabel="tower-top displacement [m] (full scale)",
+          title="tower-top fore-aft displacement, test vs reference")
+    lam = FROUDE_90.lam
+    sec = a.secondary_yaxis("right", functions=(lambda x: x / lam * 1e3, lambda y: y * lam / 1e3))
+    sec.set_ylabel("[mm] (model scale)")
+    a.legend(loc="best")
+    return fig
+
+
+def estimates_figure(record: RunRecord, title: str = "compensator estimates"):
+    """Figs. 12 / 15: every ``Comp.*`` channel of the test over model time (None when there are none)."""
+    names = [k for k in record.channels if k.startswith("Comp.")]
+    if not names:
+        return None
+    fig, ax = _figure(len(names), 1, size=(9.0, 1.6 + 1.4 * len(names)), sharex=True)
+    t = record["Time_[s]"]
+    for a, name in zip(ax[:, 0], names):
+        a.plot(t, record[name], lw=1.0, color=TEST_COLOR)
+        a.set_ylabel(name[5:] + " [-]")
+    ax[-1, 0].set_xlabel("time [s] (model scale)")
+    ax[0, 0].set_title(title)
+    return fig
+
+
+def write_run_figures(result: HybridTestResult, out_dir: str | Path, dpi: int = 110) -> dict[str, Path]:
+    """Write the figures of a run into ``out_dir`` as PNG; returns {name: path} (no estimates.png when the
+    compensator has no estimates)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    figs = {
+        "forces": forces_figure(result),
+        "thrust": thrust_figure(result),
+        "thrust_psd": thrust_psd_figure(result),
+        "tower_top": tower_top_figure(result),
+        "estimates": estimates_figure(result.test, f"estimated parameters, {result.config.get('compensator')}"),
+    }
+    paths = {}
+    for name, fig in figs.items():
+        if fig is None:
+            continue
+        paths[name] = out / f"{name}.png"
+        fig.savefig(paths[name], dpi=dpi)
+    return paths
