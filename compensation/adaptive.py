@@ -48,6 +48,14 @@ def regression_rows(commands, measured, *, p: int, q: int, lead: int):
     return np.column_stack(cols), c[idx - d]
 
 
+def _unpack(identification):
+    try:
+        cmd, meas = identification
+    except (TypeError, ValueError):
+        raise ValueError("identification must be a pair (command_history, measured_history)") from None
+    return cmd, meas
+
+
 def schur_stable(a, radius: float = 1.0) -> bool:
     """True if all roots of z^p + a_1 z^(p-1) + ... + a_p lie strictly inside |z| < radius.
 
@@ -121,6 +129,7 @@ class AdaptiveCompensator(Compensator):
         self._n_future = min(self.q, d + 1)
         self._future_rows = self._E[[d + 1 - l for l in range(1, self._n_future + 1)]]
         self._fir = np.empty(r + 1)
+        self._fallback = lagrange_extrapolation_coefficients(r, self.eta)   # Sec. 2.1 over the full eta
         self._theta0, self._P0, self._start_info = self._start(identification)
         self._rls = RecursiveLeastSquares(n, self.forgetting, theta0=self._theta0, P0=self._P0)
         self._C = np.empty(self.p + d + 1)   # c_i, c_{i-1}, ...   (commands sent)
@@ -137,35 +146,29 @@ class AdaptiveCompensator(Compensator):
             theta0 = np.zeros(n)
             theta0[self.p] = 1.0   # pure d-step delay: c_{i-d} = m_i
             return theta0, None, {"cond": math.nan, "regularised": 0.0, "rows": 0.0, "identified": 0.0}
-        try:
-            cmd, meas = identification
-        except (TypeError, ValueError):
-            raise ValueError("identification must be a pair (command_history, measured_history)") from None
+        cmd, meas = _unpack(identification)
         Phi, Y = regression_rows(cmd, meas, p=self.p, q=self.q, lead=self.lead)
         theta0, P0, info = offline_start(Phi, Y, cond_max=self.cond_max)
         info["identified"] = 1.0
         return theta0, P0, info
 
     def _choose_lead(self, identification) -> int:
-        """Automatic lead from the identification record: among d = d0 .. d0 + 3 (d0 = max(1, floor(eta)))
-        the d whose offline fit has a stable command polynomial and the smallest residual. The loading
+        """Automatic lead from the identification record: the smallest d in d0 .. d0 + 3
+        (d0 = max(1, floor(eta))) whose offline fit has a stable command polynomial. The loading
         system's own dynamics (a force-loop lag) add to the transport delay tau, and a lead shorter than
-        the effective delay makes the inverse model non-minimum-phase (unstable recursion)."""
-        cmd, meas = identification
+        the effective delay makes the inverse model non-minimum-phase (an unstable recursion (A2));
+        a longer lead than needed loses the commands the inverse needs and fits worse."""
+        cmd, meas = _unpack(identification)
         d0 = max(1, int(math.floor(self.eta)))
-        best, best_res = d0, math.inf
         for d in range(d0, d0 + 4):
             try:
                 Phi, Y = regression_rows(cmd, meas, p=self.p, q=self.q, lead=d)
                 theta, _, _ = offline_start(Phi, Y, cond_max=self.cond_max)
             except ValueError:
                 continue
-            if not schur_stable([-theta[j] for j in range(self.p)], self.stability_radius):
-                continue
-            res = float(np.sqrt(np.mean((Y - Phi @ theta) ** 2)))
-            if res < 0.999 * best_res:     # prefer the shorter lead unless a longer one fits better
-                best, best_res = d, res
-        return best
+            if schur_stable([-theta[j] for j in range(self.p)], self.stability_radius):
+                return d
+        return d0      # none stable: keep d0; the run-time check then falls back (flagged)
 
     def reset(self) -> None:
         if hasattr(self, "_rls"):
@@ -202,12 +205,12 @@ class AdaptiveCompensator(Compensator):
             M.fill(measured if measured_ok else desired_next)
             D.fill(desired_next)
             if self._P0 is None:
-                # no identification: a loose start, as if ~10 samples of this magnitude had been seen
-                s = max(abs(desired_next), 1e-12)
-                P0 = np.eye(p + q) / (10.0 * s * s)
+                # no identification: a loose start, as weak as one sample of 1 % of this magnitude
+                s = 1e-2 * max(abs(desired_next), 1e-12)
+                P0 = np.eye(p + q) / (s * s)
                 self._rls.reset(P0=P0)
                 self._P0 = P0
-                self._start_info["rows"] = 10.0
+                self._start_info["rows"] = 1.0
                 self._set_trace_bound(P0)
             self._mark_if_stable(self._rls.theta)
         else:
@@ -238,7 +241,7 @@ class AdaptiveCompensator(Compensator):
         if th is None:
             # no stable parameters yet: plain polynomial extrapolation of the desired force (Sec. 2.1)
             self._n_fallback += 1
-            return float(self._E[-1] @ D) if d > 0 else desired_next
+            return float(self._fallback @ D)
         # command law (A2) / (16)
         c = float(np.dot(th[:p], C[:p]))
         nf = self._n_future
