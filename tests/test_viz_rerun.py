@@ -85,6 +85,14 @@ def test_tower_3d_view_is_the_body_positions_magnified_about_the_first_row(tmp_p
     _, blocks = read_component(path, "tower3d/test/block", "Boxes3D:centers")
     np.testing.assert_allclose(np.array(blocks, dtype=float)[:, 0], want[:, BODY_NAMES.index("top_block")],
                                atol=2e-6)
+    # the loading train: rod (far end), load cell, block; the tower strip: base up through the segments to the block
+    _, rods = read_component(path, "tower3d/test/rod", "LineStrips3D:strips")
+    order = [BODY_NAMES.index(k) for k in ("actuator_rod", "load_cell", "top_block")]
+    np.testing.assert_allclose(np.array(rods[0][0], dtype=float), want[0][order], atol=2e-6)
+    _, towers = read_component(path, "tower3d/test/tower", "LineStrips3D:strips")
+    order = [BODY_NAMES.index(k) for k in ("tower_base", "segment_0", "segment_1", "segment_2", "segment_3",
+                                           "top_block")]
+    np.testing.assert_allclose(np.array(towers[7][0], dtype=float), want[7][order], atol=2e-6)
     # the reference tower is drawn beside the test tower
     _, rrows = read_component(path, "tower3d/reference/bodies", "Points3D:positions")
     assert np.array(rrows[0], dtype=float)[0, 1] == pytest.approx(rs.REFERENCE_OFFSET_M, abs=1e-6)

@@ -20,7 +20,8 @@ from rthm_mj.result import CHANNELS, HybridTestResult, RunRecord
 LAM = 90.0
 RPM = 12.1
 F_TOWER_MODEL_HZ = 3.15
-BODY_NAMES = ["seg0", "seg1", "seg2", "seg3", "seg4", "top_block", "actuator_rod"]
+BODY_NAMES = ["tower_base", "segment_0", "segment_1", "segment_2", "segment_3", "top_block", "actuator_rod",
+              "load_cell"]  # as rthm_mj.tower.names builds them
 
 
 def _lowpass_noise(rng, n, alpha):
@@ -66,14 +67,16 @@ def _record(t_model, thrust_kn, thrust_des_kn, wind, f_cmd, disp_full, comp: dic
     assert set(ch) == set(CHANNELS)
     for k, v in (comp or {}).items():
         ch[f"Comp.{k}"] = v
-    # 3-D: five tower segments (cantilever shape (z/H)^2), the block on top, the rod 5 cm in front of it
+    # 3-D: base + four segments (cantilever shape (z/H)^2), the block on top, the rod 10 cm upwind of it and
+    # the load cell at its tip 5 cm upwind of the block
     z = np.array([0.111, 0.3, 0.5, 0.7, 0.9])
     top = disp_full / LAM
     pos = np.zeros((n, len(BODY_NAMES), 3))
     pos[:, :5, 2] = z
-    pos[:, :5, 0] = top[:, None] * (z / 0.95) ** 2
+    pos[:, :5, 0] = top[:, None] * ((z - z[0]) / (0.95 - z[0])) ** 2  # the base does not move
     pos[:, 5] = np.column_stack([top, np.zeros(n), np.full(n, 0.95)])
-    pos[:, 6] = np.column_stack([top + 0.05, np.zeros(n), np.full(n, 0.95)])
+    pos[:, 6] = np.column_stack([top - 0.10, np.zeros(n), np.full(n, 0.95)])
+    pos[:, 7] = np.column_stack([top - 0.05, np.zeros(n), np.full(n, 0.95)])
     return RunRecord(ch, meta={"body_names": list(BODY_NAMES), "dt_exchange_s": float(dt)}, arrays={"body_pos": pos})
 
 

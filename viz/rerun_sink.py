@@ -19,8 +19,9 @@ Entities (``run`` is ``test`` or ``reference``):
 ==================================  ==============================================================  =========
 
 The 3-D view draws ``record.arrays["body_pos"]`` (n, n_bodies, 3) with ``meta["body_names"]``: bodies whose name
-holds ``block`` are the top mass (a box), ``rod`` the actuator rod (a line from the rod to the block, the
-compliant link), the rest the tower segments (a thick line strip from the base up). Model-scale motions are
+holds ``block`` are the top mass (a box), ``rod`` or ``load_cell`` the loading train (a line from the rod's far
+end through the load cell to the block: rod and compliant link), the rest the tower (a thick line strip from the
+base up through the segments to the block); names as in ``rthm_mj.tower.names``. Model-scale motions are
 millimetres on a ~1 m tower, so the horizontal motion is magnified ``magnify`` times about each body's position
 in the first streamed row (the title says by how much); the reference tower is drawn 0.4 m to the side.
 
@@ -55,6 +56,8 @@ GROUPED = {
 TIME_CHANNELS = ("Time_[s]", "TimeFull_[s]")
 _RUN_COLOR = {"test": (230, 120, 20), "reference": (40, 100, 220)}
 _FORCE_COLOR = {"FDes": (40, 100, 220), "FCmd": (40, 170, 60), "FMeas": (230, 120, 20)}
+#: body-name fragments of the loading train (rthm_mj.tower.names: actuator_rod, load_cell)
+ROD_KEYS = ("rod", "load_cell")
 REFERENCE_OFFSET_M = 0.4  # the reference tower is drawn beside the test tower (y, model-scale metres)
 
 
@@ -96,6 +99,7 @@ class RerunSink:
         self._styled: set[str] = set()
         self._rest: dict[str, np.ndarray] = {}
         self.rows_sent = {r: 0 for r in RUNS}
+        self.mode: str | None = None  # set by make_sink; "serve" means the data live only while this process runs
 
     # ------------------------------------------------------------------ the Sink protocol
     def chunk(self, run: str, record, start: int, stop: int) -> None:
@@ -160,9 +164,11 @@ class RerunSink:
             shown[:, :, 1] += REFERENCE_OFFSET_M
         low = [n.lower() for n in names]
         block = [i for i, n in enumerate(low) if "block" in n]
-        rod = [i for i, n in enumerate(low) if "rod" in n]
+        rod = [i for i, n in enumerate(low) if any(k in n for k in ROD_KEYS) and i not in block]
         tower = [i for i in range(len(names)) if i not in block and i not in rod]
         tower = sorted(tower, key=lambda i: rest[i, 2])
+        if block:  # the loading train from its far end to the block: rod, load cell, then the link to the block
+            rod = sorted(rod, key=lambda i: -float(np.linalg.norm(rest[i] - rest[block[0]])))
         rows = shown.shape[0]
         base = f"tower3d/{run}"
         self.rec.send_columns(f"{base}/bodies", indexes=idx,
@@ -176,7 +182,7 @@ class RerunSink:
             self.rec.send_columns(f"{base}/block", indexes=idx,
                                   columns=rr.Boxes3D.columns(centers=shown[:, block[0], :]))
         if rod and block:
-            link = shown[:, [rod[0], block[0]], :]
+            link = shown[:, rod + block[:1], :]
             self.rec.send_columns(f"{base}/rod", indexes=idx,
                                   columns=rr.LineStrips3D.columns(strips=list(link)).partition(lengths=[1] * rows))
 
@@ -248,7 +254,9 @@ def make_sink(mode: str, target: str | None = None, *, recording_id: str | None 
         url = rec.serve_grpc(default_blueprint=bp)
         rr.serve_web_viewer(connect_to=url, open_browser=False)
         print(f"rerun: serving {url} (web viewer on http://localhost:9090)", file=stream or sys.stderr)
-    return RerunSink(rec, magnify=magnify, body_every=body_every)
+    sink = RerunSink(rec, magnify=magnify, body_every=body_every)
+    sink.mode = mode
+    return sink
 
 
 def add_rerun_argument(parser) -> None:
