@@ -1,0 +1,203 @@
+"""The physical substructure of the virtual RTHM test: the tuned MuJoCo tower with (or without) its loading
+hardware, advanced one exchange at a time and read through its sensors. Model scale, SI, model-scale time.
+
+One exchange (``dt_exchange``, default 0.01 s) is a whole number of physics steps (dm_control's habit:
+a control step that is not a multiple of the physics step is refused). The motor command is held over the
+exchange (zero-order hold); the actuator adds its transport delay and force-loop lag inside MuJoCo (actuator
+``delay``/``nsample`` and ``dyntype="filterexact"``). Sensors are sampled at the end of each exchange; noise,
+when configured, is Gaussian, seeded, drawn once per exchange and added to the load cell and displacement.
+
+``apply_ideal_force`` is the reference simulation's ideal loading system: the force acts straight on the top block
+at hub height (``xfrc_applied`` at its centre of mass) with no delay, no dynamics and no noise; the "load cell"
+then reads that force.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from rthm_mj.errors import ConfigError, RthmError
+from rthm_mj.tower import names
+from rthm_mj.tower.build import TowerModel
+from rthm_mj.tower.modal import linearise
+
+
+@dataclass(frozen=True, slots=True)
+class Sensors:
+    """One sample at the end of an exchange (model scale): time (s), link force at the load cell (N, positive
+    pushing the tower downwind, +x), fore-aft tower-top displacement (m), velocity (m/s) and acceleration
+    (m/s^2) of the top-block centre."""
+
+    time_s: float
+    load_cell_N: float
+    top_disp_m: float
+    top_vel_mps: float
+    top_acc_mps2: float
+
+
+def _nonneg(name: str, value: float) -> float:
+    v = float(value)
+    if not (math.isfinite(v) and v >= 0.0):
+        raise ConfigError(f"{name} must be a finite number >= 0, got {value}")
+    return v
+
+
+class PhysicalSubstructure:
+    """Drive a :class:`~rthm_mj.tower.build.TowerModel` one exchange at a time.
+
+    ``force_noise_N`` and ``disp_noise_m`` are the standard deviations of the load-cell and displacement noise;
+    ``seed`` seeds them (``reset`` restarts the same sequence)."""
+
+    def __init__(self, tower_model: TowerModel, dt_exchange: float = 0.01, *, force_noise_N: float = 0.0,
+                 disp_noise_m: float = 0.0, seed: int = 0):
+        if not isinstance(tower_model, TowerModel):
+            raise ConfigError(f"tower_model must be a TowerModel (from build_tower), got {type(tower_model).__name__}")
+        self.tower_model = tower_model
+        self.model = m = tower_model.model
+        self.dt_physics = float(m.opt.timestep)
+        dt_exchange = float(dt_exchange)
+        if not (math.isfinite(dt_exchange) and dt_exchange > 0):
+            raise ConfigError(f"dt_exchange must be a finite number > 0 s, got {dt_exchange}")
+        n = dt_exchange / self.dt_physics
+        self.n_substeps = int(round(n))
+        if self.n_substeps < 1 or abs(n - self.n_substeps) > 1e-9 * max(n, 1.0):
+            raise ConfigError(
+                f"dt_exchange ({dt_exchange} s) must be a whole multiple of the physics step {self.dt_physics} s"
+            )
+        self.dt_exchange = dt_exchange
+        self.force_noise_N = _nonneg("force_noise_N", force_noise_N)
+        self.disp_noise_m = _nonneg("disp_noise_m", disp_noise_m)
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+            raise ConfigError(f"seed must be an integer, got {seed!r}")
+        self.seed = int(seed)
+        self.attached = tower_model.attached
+        self.data = mujoco.MjData(m)
+
+        # everything is read by name, once
+        self._adr_disp = m.sensor(names.SENSOR_TOP_DISP).adr[0]  # x = fore-aft
+        self._adr_vel = m.sensor(names.SENSOR_TOP_VEL).adr[0]
+        self._adr_acc = m.sensor(names.SENSOR_TOP_ACC).adr[0]
+        self._block = m.body(names.TOP_BLOCK_BODY).id
+        if self.attached:
+            self._adr_cell = m.sensor(names.SENSOR_LOAD_CELL).adr[0]  # x component
+            self._motor = m.actuator(names.MOTOR).id
+            self._nsample = int(m.actuator_history[self._motor, 0])
+            self.force_limit_N = float(m.actuator_ctrlrange[self._motor, 1])
+        self.body_names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, i) for i in range(1, m.nbody))
+        self._K = None  # joint-space stiffness, for the static preload (computed on first use)
+        self.n_saturated = 0
+        self.reset()
+
+    # --- state ---
+    def reset(self, preload_N: float = 0.0) -> None:
+        """Back to t = 0 at rest. With ``preload_N`` (model scale) the tower starts in static equilibrium under
+        that constant top force: for the attached model the motor command, its delay history and its lag state
+        all hold the force and the link is compressed by it; for the tower alone the ideal force acts."""
+        f = float(preload_N)
+        if not math.isfinite(f):
+            raise ConfigError(f"preload_N must be finite, got {preload_N}")
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        self._rng = np.random.default_rng(self.seed)
+        self.n_saturated = 0
+        self._ideal_N = 0.0
+        if f != 0.0:
+            if self.attached:
+                f = self._clamp(f)
+                d.ctrl[self._motor] = f
+                if m.actuator_dyntype[self._motor] != mujoco.mjtDyn.mjDYN_NONE:
+                    d.act[m.actuator_actadr[self._motor]] = f
+                if self._nsample > 0:
+                    mujoco.mj_initCtrlHistory(m, d, self._motor, None, np.full((self._nsample, 1), f))
+            else:
+                self._ideal_N = f
+                d.xfrc_applied[self._block, 0] = f
+            self._settle()
+        mujoco.mj_forward(m, d)
+        self._sample()
+
+    def _settle(self, tol_N: float = 1e-11, max_iter: int = 30) -> None:
+        """Newton iterations on the static residual qfrc_smooth(q) = 0 with the linearised stiffness."""
+        m, d = self.model, self.data
+        if self._K is None:
+            self._K = linearise(m).K
+        for _ in range(max_iter):
+            mujoco.mj_forward(m, d)
+            r = d.qfrc_smooth
+            if float(np.max(np.abs(r))) < tol_N:
+                return
+            d.qpos[:] += np.linalg.solve(self._K, r)
+        raise RthmError(f"static preload did not converge (residual {float(np.max(np.abs(d.qfrc_smooth))):.3g} N)")
+
+    # --- inputs ---
+    def _clamp(self, f: float) -> float:
+        lim = self.force_limit_N
+        if f > lim or f < -lim:
+            self.n_saturated += 1
+            return lim if f > 0 else -lim
+        return f
+
+    def set_command(self, force_N: float) -> None:
+        """Motor force command (model scale, N) for the next exchange. Beyond the actuator's force limit the
+        command saturates (``n_saturated`` counts it)."""
+        if not self.attached:
+            raise RthmError("set_command needs the loading hardware: build the tower with LoadingParams "
+                            "(the tower alone takes apply_ideal_force)")
+        f = float(force_N)
+        if not math.isfinite(f):
+            raise RthmError(f"motor command must be finite, got {force_N}")
+        self.data.ctrl[self._motor] = self._clamp(f)
+
+    def apply_ideal_force(self, force_N: float) -> None:
+        """The ideal loading system: ``force_N`` (model scale, +x) straight onto the top block's centre (hub
+        height) for the next exchange, no delay, no dynamics."""
+        if self.attached:
+            raise RthmError("apply_ideal_force is for the tower alone: build the tower with loading=None")
+        f = float(force_N)
+        if not math.isfinite(f):
+            raise RthmError(f"ideal force must be finite, got {force_N}")
+        self._ideal_N = f
+        self.data.xfrc_applied[self._block, 0] = f
+
+    # --- time ---
+    def advance(self) -> None:
+        """One exchange: ``n_substeps`` physics steps, then one forward pass so that every sensor (the
+        acceleration too) belongs to the state at the end of the exchange."""
+        m, d = self.model, self.data
+        for _ in range(self.n_substeps):
+            mujoco.mj_step(m, d)
+        mujoco.mj_forward(m, d)
+        self._sample()
+
+    def _sample(self) -> None:
+        s = self.data.sensordata
+        f = s[self._adr_cell] if self.attached else self._ideal_N
+        x = s[self._adr_disp]
+        if self.force_noise_N > 0.0 and self.attached:
+            f += self.force_noise_N * self._rng.standard_normal()
+        if self.disp_noise_m > 0.0:
+            x += self.disp_noise_m * self._rng.standard_normal()
+        self._sensors = Sensors(float(self.data.time), float(f), float(x), float(s[self._adr_vel]),
+                                float(s[self._adr_acc]))
+
+    # --- outputs ---
+    def read(self) -> Sensors:
+        """The sensor sample at the end of the last exchange (or of the reset)."""
+        return self._sensors
+
+    def body_positions(self, out: np.ndarray | None = None) -> np.ndarray:
+        """World positions (m, model scale) of the bodies named in ``body_names``, shape (n_bodies, 3); written
+        into ``out`` when given (no allocation)."""
+        xpos = self.data.xpos[1:]
+        if out is None:
+            return xpos.copy()
+        out[...] = xpos
+        return out
+
+    def body_position(self, name: str) -> np.ndarray:
+        """World position (m) of one body by name."""
+        return self.data.xpos[self.model.body(name).id].copy()
