@@ -13,13 +13,27 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any, Mapping
 
 from rthm_mj.errors import ConfigError
 
 COMPENSATORS = ("none", "poly2", "poly3", "adaptive", "adaptive-paper", "atsc")
 TOWER_VARIANTS = ("design", "as-built")
+
+
+class FrozenDict(dict):
+    """A read-only dict that pickles (a config travels to sweep worker processes)."""
+
+    def _readonly(self, *args, **kwargs):
+        raise TypeError("compensator_params is read-only; use TestConfig.replace(compensator_params=...)")
+
+    __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = _readonly  # type: ignore[assignment]
+
+    def __reduce__(self):
+        return (FrozenDict, (dict(self),))
+
+    def __hash__(self):  # frozen dataclasses hash their fields
+        return hash(tuple(sorted(self.items())))
 
 
 def _check_range(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) -> float:
@@ -55,7 +69,7 @@ class TestConfig:
     pitch_control: bool = True
     # compensator
     compensator: str = "adaptive"
-    compensator_params: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    compensator_params: Mapping[str, Any] = field(default_factory=lambda: FrozenDict())
     # loading system and sensors (model scale); None = the tower model's defaults
     transport_delay_s: float | None = None
     force_lag_s: float | None = None
@@ -63,6 +77,7 @@ class TestConfig:
     disp_noise_m: float = 2e-6
     force_limit_N: float = 10.0
     stroke_limit_m: float = 0.05
+    tracking_limit_N: float = 0.5  # force-error interlock (sustained 0.2 s), see hybrid.SafetyLimits
     # tower variants: the test's physical tower and the reference's
     tower: str = "design"
     reference_tower: str = "design"
@@ -70,7 +85,8 @@ class TestConfig:
     dt_exchange_s: float = 0.01
     # identification before the test (starts the adaptive compensator, eqs. 9-11), model-scale seconds
     identification_s: float = 10.0
-    # metrics skip the start-up transient of the rotor and the tower (full-scale seconds)
+    # metrics skip the start-up transient of the rotor and the tower (full-scale seconds; at most a quarter of
+    # the run is skipped, so short runs still have metrics)
     metrics_skip_full_s: float = 20.0
 
     def __post_init__(self):
@@ -87,7 +103,7 @@ class TestConfig:
             raise ConfigError(f"compensator must be one of {', '.join(COMPENSATORS)}, got {self.compensator!r}")
         if not isinstance(self.compensator_params, Mapping):
             raise ConfigError("compensator_params must be a table of parameter = value")
-        object.__setattr__(self, "compensator_params", MappingProxyType(dict(self.compensator_params)))
+        object.__setattr__(self, "compensator_params", FrozenDict(self.compensator_params))
         if self.transport_delay_s is not None:
             _check_range("transport_delay_s", self.transport_delay_s, 0.0, 0.2)
         if self.force_lag_s is not None:
@@ -96,6 +112,7 @@ class TestConfig:
         _check_range("disp_noise_m", self.disp_noise_m, 0.0, 0.01)
         _check_range("force_limit_N", self.force_limit_N, 0.0, 1000.0, lo_open=True)
         _check_range("stroke_limit_m", self.stroke_limit_m, 0.0, 1.0, lo_open=True)
+        _check_range("tracking_limit_N", self.tracking_limit_N, 0.0, 1000.0, lo_open=True)
         for name in ("tower", "reference_tower"):
             if getattr(self, name) not in TOWER_VARIANTS:
                 raise ConfigError(f"{name} must be one of {', '.join(TOWER_VARIANTS)}, got {getattr(self, name)!r}")
@@ -103,14 +120,14 @@ class TestConfig:
             raise ConfigError(f"segments must be an integer in [2, 60], got {self.segments!r}")
         _check_range("dt_exchange_s", self.dt_exchange_s, 0.0005, 0.1)
         _check_range("identification_s", self.identification_s, 1.0, 600.0)
-        _check_range("metrics_skip_full_s", self.metrics_skip_full_s, 0.0, 0.5 * self.duration_full_s)
+        _check_range("metrics_skip_full_s", self.metrics_skip_full_s, 0.0, 3600.0)
 
     def replace(self, **changes) -> "TestConfig":
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
     def as_dict(self) -> dict:
-        d = dataclasses.asdict(self)
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d["compensator_params"] = dict(self.compensator_params)
         return d
 

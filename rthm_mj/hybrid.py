@@ -42,6 +42,10 @@ class SafetyLimits:
 
     force_limit_N: float = 10.0  # actuator force capability; commands are clipped to it, a load cell beyond stops
     stroke_limit_m: float = 0.05  # tower-top (actuator rod) stroke
+    # A lab's force-error interlock: |measured - desired| beyond this for longer than tracking_window_s stops the
+    # test (a compensator driving the actuator away from the desired force, e.g. into its force limit).
+    tracking_limit_N: float = 0.5
+    tracking_window_s: float = 0.2
 
 
 class _Recorder:
@@ -87,6 +91,8 @@ def run_loop(
     t_scale = scale.factor("time")
     status = "completed"
     sent = 0
+    off_track = 0  # consecutive exchanges beyond the tracking limit
+    max_off_track = max(1, int(round(limits.tracking_window_s / phys.dt_exchange)))
 
     s = phys.read()
     for i in range(n_steps):
@@ -121,6 +127,10 @@ def run_loop(
                 c[i] = v
         rec.n = i + 1
         reason = _check(s, f_meas, limits)
+        off_track = off_track + 1 if abs(f_meas - f_des) > limits.tracking_limit_N else 0
+        if reason is None and off_track >= max_off_track:
+            reason = (f"force tracking error beyond {limits.tracking_limit_N:g} N for {limits.tracking_window_s:g} s "
+                      f"(measured {f_meas:.3f} N, desired {f_des:.3f} N)")
         if reason:
             status = f"stopped at t = {s.time_s:.3f} s (model): {reason}"
             break

@@ -106,8 +106,9 @@ def compute_metrics(test: RunRecord, reference: RunRecord, cfg: TestConfig) -> d
     """J1, J2, J3 and delay of the rotor thrust and the tower-top displacement, test vs reference (full scale),
     after the start-up transient ``metrics_skip_full_s``, over the samples both runs recorded."""
     n = min(test.n, reference.n)
-    k0 = int(round(cfg.metrics_skip_full_s / dt_full(cfg)))
-    out: dict = {"samples": max(n - k0, 0), "skip_full_s": cfg.metrics_skip_full_s}
+    skip = min(cfg.metrics_skip_full_s, 0.25 * cfg.duration_full_s)
+    k0 = int(round(skip / dt_full(cfg)))
+    out: dict = {"samples": max(n - k0, 0), "skip_full_s": skip}
     if n - k0 < 16:
         out["error"] = "too few samples after the start-up transient to compute metrics"
         return out
@@ -131,7 +132,11 @@ def run_reference(cfg: TestConfig, wind=None, *, sink=None) -> RunRecord:
     meta = {"run": "reference", "tower": cfg.reference_tower, "body_names": phys_body_names(phys)}
     return run_loop(phys, rotor, n_exchanges(cfg), scale=SCALE, compensator=None, run_name="reference",
                     sink=sink, meta=meta, initial_force_N=f0,
-                    limits=SafetyLimits(cfg.force_limit_N, cfg.stroke_limit_m))
+                    limits=_limits(cfg))
+
+
+def _limits(cfg: TestConfig) -> SafetyLimits:
+    return SafetyLimits(cfg.force_limit_N, cfg.stroke_limit_m, cfg.tracking_limit_N)
 
 
 def phys_body_names(phys) -> list[str]:
@@ -153,7 +158,7 @@ def run_test(cfg: TestConfig, *, sink=None, reference: RunRecord | None = None, 
     meta = {"run": "test", "tower": cfg.tower, "compensator": cfg.compensator,
             "body_names": phys_body_names(phys)}
     test = run_loop(phys, rotor, n_exchanges(cfg), scale=SCALE, compensator=comp, run_name="test", sink=sink,
-                    meta=meta, initial_force_N=f0, limits=SafetyLimits(cfg.force_limit_N, cfg.stroke_limit_m))
+                    meta=meta, initial_force_N=f0, limits=_limits(cfg))
     if reference is None:
         reference = run_reference(cfg, wind, sink=sink)
     metrics = compute_metrics(test, reference, cfg)

@@ -84,3 +84,12 @@ def test_config_is_frozen():
         cfg.seed = 5  # type: ignore[misc]
     with pytest.raises(TypeError):
         cfg.compensator_params["x"] = 1  # type: ignore[index]
+
+
+def test_config_pickles_and_round_trips_as_dict():
+    import pickle
+
+    cfg = load_case(1, compensator_params={"forgetting": 0.99})
+    back = pickle.loads(pickle.dumps(cfg))
+    assert back == cfg and dict(back.compensator_params) == {"forgetting": 0.99}
+    assert TestConfig(**cfg.as_dict()) == cfg

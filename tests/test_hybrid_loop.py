@@ -157,3 +157,17 @@ def test_sink_receives_every_row_once_in_chunks():
              run_name="reference")
     assert [(s, e) for _, s, e, _ in got] == [(0, 100), (100, 200), (200, 250)]
     assert all(r == "reference" for r, *_ in got)
+
+
+class Runaway(Passthrough):
+    """Drives the actuator 1 N above the desired force."""
+
+    def command(self, desired_next, measured):
+        return desired_next + 1.0
+
+
+def test_tracking_interlock_stops_a_runaway_compensator():
+    rec = run_loop(FakePhysical(), FakeRotor(), 200, scale=FROUDE_90, compensator=Runaway(),
+                   limits=SafetyLimits(tracking_limit_N=0.5, tracking_window_s=0.05, stroke_limit_m=1.0))
+    # the load cell shows the command at once (lag 0): 5 consecutive exchanges of 0.01 s beyond 0.5 N
+    assert rec.n == 5 and "tracking error" in rec.status
