@@ -56,8 +56,11 @@ class _Recorder:
         self.data = {k: np.full(n, np.nan) for k in self.names}
         self.n = 0
 
+        self.arrays: dict[str, np.ndarray] = {}
+
     def record(self, meta: dict, status: str) -> RunRecord:
-        return RunRecord({k: v[: self.n] for k, v in self.data.items()}, meta, status)
+        return RunRecord({k: v[: self.n] for k, v in self.data.items()}, meta, status,
+                         {k: v[: self.n] for k, v in self.arrays.items()})
 
 
 def run_loop(
@@ -85,6 +88,11 @@ def run_loop(
     d = rec.data
     col = [d[k] for k in CHANNELS]  # fixed order, see the assignment below
     est_cols = [d[k] for k in est_names]
+    body_names = tuple(getattr(phys, "body_names", ()))
+    body_pos = None
+    if body_names:  # world positions of the bodies, for the 3-D view (model scale)
+        body_pos = rec.arrays["body_pos"] = np.full((n_steps, len(body_names), 3), np.nan)
+        meta = {**(meta or {}), "body_names": list(body_names)}
     to_full_v = scale.factor("velocity")
     to_full_x = scale.factor("length")
     f_scale = scale.factor("force")
@@ -125,6 +133,8 @@ def run_loop(
         if est_cols:
             for c, v in zip(est_cols, compensator.estimates.values()):
                 c[i] = v
+        if body_pos is not None:
+            phys.body_positions(out=body_pos[i])
         rec.n = i + 1
         reason = _check(s, f_meas, limits)
         off_track = off_track + 1 if abs(f_meas - f_des) > limits.tracking_limit_N else 0

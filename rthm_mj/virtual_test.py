@@ -129,7 +129,7 @@ def run_reference(cfg: TestConfig, wind=None, *, sink=None) -> RunRecord:
     f0 = rotor.initial_thrust_N / SCALE.factor("force")
     phys = make_physical(cfg, make_tower(cfg, cfg.reference_tower, with_loading=False), noisy=False)
     phys.reset(preload_N=f0)
-    meta = {"run": "reference", "tower": cfg.reference_tower, "body_names": phys_body_names(phys)}
+    meta = {"run": "reference", "tower": cfg.reference_tower}
     return run_loop(phys, rotor, n_exchanges(cfg), scale=SCALE, compensator=None, run_name="reference",
                     sink=sink, meta=meta, initial_force_N=f0,
                     limits=_limits(cfg))
@@ -137,11 +137,6 @@ def run_reference(cfg: TestConfig, wind=None, *, sink=None) -> RunRecord:
 
 def _limits(cfg: TestConfig) -> SafetyLimits:
     return SafetyLimits(cfg.force_limit_N, cfg.stroke_limit_m, cfg.tracking_limit_N)
-
-
-def phys_body_names(phys) -> list[str]:
-    names = getattr(phys, "body_names", None)
-    return list(names) if names is not None else []
 
 
 def run_test(cfg: TestConfig, *, sink=None, reference: RunRecord | None = None, wind=None) -> HybridTestResult:
@@ -155,8 +150,7 @@ def run_test(cfg: TestConfig, *, sink=None, reference: RunRecord | None = None, 
     comp = make_compensator(cfg, ident)
     phys.reset(preload_N=f0)
     comp.reset()
-    meta = {"run": "test", "tower": cfg.tower, "compensator": cfg.compensator,
-            "body_names": phys_body_names(phys)}
+    meta = {"run": "test", "tower": cfg.tower, "compensator": cfg.compensator}
     test = run_loop(phys, rotor, n_exchanges(cfg), scale=SCALE, compensator=comp, run_name="test", sink=sink,
                     meta=meta, initial_force_N=f0, limits=_limits(cfg))
     if reference is None:
