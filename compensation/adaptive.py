@@ -88,7 +88,9 @@ class AdaptiveCompensator(Compensator):
         identification data, chosen from them (see ``_choose_lead``); without, the integer nearest eta,
         at least 1 (floor(eta) = 2 at eta = 2.2).
     predictor_order : degree of the Lagrange extrapolation of the desired force over the d steps
-        beyond f(i+1) that (A2) needs (0..3).
+        beyond f(i+1) that (A2) needs (0..3). Default 1: over d = 2 steps its noise gain is 3.6 against
+        10.4 for degree 2, and the rotor thrust in Kaimal turbulence is rough at the exchange rate
+        (docs/compensators.md gives the measured trade-off).
     identification : (command_history, measured_history) of an offline test for the start (9)-(11).
         Without it the start is a pure d-step delay with a loose covariance (flagged).
     trace_factor : trace(P) bound = trace_factor * max(1, (1 - lambda) L) * trace(P0), L the number of
@@ -103,7 +105,7 @@ class AdaptiveCompensator(Compensator):
     _check_stability_default = True
 
     def __init__(self, dt: float, tau: float, *, p: int = 2, q: int = 3, forgetting: float = 0.999,
-                 lead: int | None = None, predictor_order: int = 2, identification=None,
+                 lead: int | None = None, predictor_order: int = 1, identification=None,
                  trace_factor: float | None = 100.0, stability_radius: float = 0.98,
                  cond_max: float = 1e12, check_stability: bool | None = None, **limits):
         super().__init__(dt, tau, **limits)

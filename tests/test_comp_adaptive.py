@@ -109,7 +109,7 @@ def test_reduces_correlation_error_well_below_no_compensation(lag):
     comp = make_compensator("adaptive", dt=DT, tau=TAU, identification=ident)
     adaptive = max_ec_error(run(comp, ls, desired)[1], desired)
     assert comp.estimates["n_unstable"] == 0 and comp.estimates["fallback"] == 0
-    assert adaptive < 0.35 * none      # measured ratio 0.22 (pure delay), 0.17 (with lag)
+    assert adaptive < 0.35 * none      # measured ratio 0.26 (pure delay), 0.21 (with lag)
 
 
 def test_nan_input_holds_the_command_and_skips_the_update():
@@ -181,7 +181,7 @@ def test_unstable_inverse_falls_back_and_auto_lead_avoids_it():
     assert auto.lead > 2 and auto.estimates["n_unstable"] == 0     # measured: lead 5 with p=2, q=3
     ls.reset()
     none = max_ec_error(run(make_compensator("none", dt=DT, tau=0.027), ls, desired)[1], desired)
-    assert max_ec_error(fa_auto, desired) < 0.5 * none      # measured 0.34 (no better than poly2 here)
+    assert max_ec_error(fa_auto, desired) < 0.5 * none      # measured 0.33 (no better than poly2 here)
 
 
 def test_ill_conditioned_start_from_a_single_sine_is_flagged_and_safe():
