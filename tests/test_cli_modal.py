@@ -54,7 +54,8 @@ def test_modal_table(capsys):
 @pytest.mark.parametrize("tower_only", [False, True])
 def test_model_writes_the_exact_tuned_mjcf(capsys, tmp_path, tower_only):
     out = tmp_path / "tower.xml"
-    argv = ["model", "--out", str(out), "--segments", "6", "--target-hz", "3.28"] + (["--tower-only"] if tower_only else [])
+    argv = ["model", "--out", str(out), "--segments", "6", "--target-hz", "3.28"]
+    argv += ["--tower-only"] if tower_only else []
     assert main(argv) == 0
     assert "wrote" in capsys.readouterr().out
     tm = build_tower(TowerParams(segments=6, target_f1_hz=3.28), None if tower_only else LoadingParams())
@@ -107,7 +108,8 @@ def test_model_output_folder_must_exist(capsys, tmp_path):
 def test_bad_argument_in_a_subprocess():
     # the installed console script when it is next to this interpreter, else the same entry point via -c
     script = Path(sys.executable).with_name("rthm")
-    cmd = [str(script)] if script.exists() else [sys.executable, "-c", "import sys; from rthm_mj.cli import main; sys.exit(main())"]
+    entry = "import sys; from rthm_mj.cli import main; sys.exit(main())"
+    cmd = [str(script)] if script.exists() else [sys.executable, "-c", entry]
     r = subprocess.run(cmd + ["modal", "--target-hz", "0"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2
     assert "Traceback" not in r.stderr

@@ -87,6 +87,19 @@ def test_static_preload_starts_without_a_transient(request, which):
     assert s0.top_disp_m == pytest.approx(f * _compliance(build_tower(TowerParams())), rel=0.003)
 
 
+@pytest.mark.parametrize("kw", [dict(force_lag_s=0.0), dict(transport_delay_s=0.0),
+                                dict(force_lag_s=0.0, transport_delay_s=0.0)])
+def test_preload_without_lag_or_delay(kw):
+    # the preload sets only the states that exist (no lag state without a lag, no history without a delay)
+    p = PhysicalSubstructure(build_tower(TowerParams(), LoadingParams(**kw)))
+    p.reset(preload_N=0.7)
+    x0 = p.read().top_disp_m
+    for _ in range(50):
+        p.set_command(0.7)
+        p.advance()
+    assert p.read().top_disp_m == pytest.approx(x0, rel=1e-9) and p.read().load_cell_N == pytest.approx(0.7, rel=1e-9)
+
+
 def test_motor_and_ideal_force_agree_at_steady_state(attached, alone):
     a, b = PhysicalSubstructure(attached), PhysicalSubstructure(alone)
     a.reset(preload_N=0.5)

@@ -27,7 +27,8 @@ def test_beam_with_heavy_tip_mass_tends_to_the_lumped_oscillator():
 def test_rotary_inertia_and_offset_lower_the_frequency():
     base = cantilever_tip_mass_f1_hz(80.0, 0.2, 0.86, 0.9)
     assert cantilever_tip_mass_f1_hz(80.0, 0.2, 0.86, 0.9, 6e-4) < base
-    assert cantilever_tip_mass_f1_hz(80.0, 0.2, 0.86, 0.9, 6e-4, 0.027) < cantilever_tip_mass_f1_hz(80.0, 0.2, 0.86, 0.9, 6e-4)
+    with_j = cantilever_tip_mass_f1_hz(80.0, 0.2, 0.86, 0.9, 6e-4)
+    assert cantilever_tip_mass_f1_hz(80.0, 0.2, 0.86, 0.9, 6e-4, 0.027) < with_j
 
 
 @pytest.mark.parametrize("bad", [dict(ei_Nm2=0.0), dict(mu_kg_per_m=-1.0), dict(tip_mass_kg=-1.0)])

@@ -56,8 +56,8 @@ def test_untuned_chain_against_exact_beam_theory():
     of the clamped Euler-Bernoulli beam with the block as a rigid tip body (mass, rotary inertia about its
     centre, centre H/2 above the beam end; design.cantilever_tip_mass_f1_hz). The mid-point chain is slightly
     stiff, its relative error falling as 1/N^2: measured error * N^2 = 0.118 (0.12 % at N = 10), so we allow
-    0.15 / N^2 and check the order (the error quarters when N doubles). The chain's segment rotary inertia, absent from the beam, is
-    a 1e-5 effect."""
+    0.15 / N^2 and check the order (the error quarters when N doubles). The chain's segment rotary inertia,
+    absent from the beam, is a 1e-5 effect."""
     t = TowerParams()
     ref = cantilever_tip_mass_f1_hz(t.bending_stiffness_Nm2, t.tube_mass_per_length_kg_m, t.tube_length_m,
                                     t.block_mass_kg, t.block_inertia_kgm2[0], 0.5 * t.block_height_m)

@@ -19,7 +19,8 @@ def test_presets_and_geometry():
     # tube formulas against a hand value: 13.6 x 2.1 mm -> A = pi/4 (13.6^2 - 9.4^2) mm^2
     assert d.tube_area_m2 == pytest.approx(math.pi / 4 * (13.6**2 - 9.4**2) * 1e-6, rel=1e-12)
     assert d.tube_second_moment_m4 == pytest.approx(math.pi / 64 * (13.6**4 - 9.4**4) * 1e-12, rel=1e-12)
-    assert d.joint_stiffness_EI_over_h == pytest.approx(d.youngs_modulus_Pa * d.tube_second_moment_m4 / d.segment_length_m)
+    ei = d.youngs_modulus_Pa * d.tube_second_moment_m4
+    assert d.joint_stiffness_EI_over_h == pytest.approx(ei / d.segment_length_m)
 
 
 def test_params_are_hashable_and_frozen():

@@ -72,8 +72,8 @@ def make_spec(tower: TowerParams, loading: LoadingParams | None, joints: JointSe
     z_c = (m_f * z_f + m_h * z_h) / (m_f + m_h)
     it_base = it_f + m_f * (z_f - z_c) ** 2 + it_h + m_h * (z_h - z_c) ** 2  # parallel axes
     _set_inertial(base, m_f + m_h, (0.0, 0.0, z_c), it_base, ia_f + ia_h)
-    base.add_geom(default=tube_cls, name=names.FLANGE_GEOM, size=[0.5 * tower.flange_od_m, 0.5 * tower.flange_thickness_m, 0],
-                  pos=[0.0, 0.0, z_f])
+    base.add_geom(default=tube_cls, name=names.FLANGE_GEOM,
+                  size=[0.5 * tower.flange_od_m, 0.5 * tower.flange_thickness_m, 0], pos=[0.0, 0.0, z_f])
     base.add_geom(default=tube_cls, name=names.BASE_TUBE_GEOM, size=[ro, 0.25 * h, 0], pos=[0.0, 0.0, z_h])
 
     # --- the chain
@@ -86,7 +86,8 @@ def make_spec(tower: TowerParams, loading: LoadingParams | None, joints: JointSe
         _set_inertial(seg, mass, (0.0, 0.0, 0.5 * length), it, ia)
         _hinge(seg, names.fa_joint(i), [0.0, 1.0, 0.0], joints)
         _hinge(seg, names.ss_joint(i), [1.0, 0.0, 0.0], joints)
-        seg.add_geom(default=tube_cls, name=names.segment_geom(i), size=[ro, 0.5 * length, 0], pos=[0.0, 0.0, 0.5 * length])
+        seg.add_geom(default=tube_cls, name=names.segment_geom(i), size=[ro, 0.5 * length, 0],
+                     pos=[0.0, 0.0, 0.5 * length])
         parent, offset = seg, length
 
     # --- top block, welded on the last (half) segment, resting on the tube top

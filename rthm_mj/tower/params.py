@@ -53,7 +53,8 @@ def _finite(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) ->
     if hi is not None:
         bad |= v >= hi if hi_open else v > hi
     if bad:
-        rng = f"{'(' if lo_open else '['}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{')' if hi_open else ']'}"
+        left, right = "(" if lo_open else "[", ")" if hi_open else "]"
+        rng = f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
         raise ConfigError(f"{name} must be in {rng}, got {value}")
 
 
