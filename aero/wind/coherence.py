@@ -23,6 +23,9 @@ IEC_COH_OFFSET = 0.12
 #: Off-diagonal coherence below which a matrix is taken as the identity: its Cholesky factor then
 #: differs from I by at most this (relative), far below the int16 quantisation of a .bts file (1.5e-5).
 IDENTITY_TOL = 1e-12
+#: Off-diagonal coherence eps below which the first-order factor L = I + strict_lower(C - I) is used:
+#: L L^T = C + F F^T with |F F^T| <= P eps^2 (<= 1.7e-6 for 169 points), and the hub row stays exact.
+FIRST_ORDER_TOL = 1e-4
 
 
 def iec_coherence(f_hz, r_m, mean_mps: float, coherence_scale_m: float):
@@ -35,6 +38,27 @@ def iec_coherence(f_hz, r_m, mean_mps: float, coherence_scale_m: float):
                                                + (IEC_COH_OFFSET * r / coherence_scale_m) ** 2))
 
 
+def batched_cholesky(mats: np.ndarray) -> np.ndarray:
+    """Lower Cholesky factors of a stack of symmetric positive-definite matrices, (k, P, P) -> (k, P, P).
+
+    Left-looking (Crout) column algorithm vectorised over the stack, numpy only: for column j,
+    s = A[j:, j] - L[j:, :j] L[j, :j]^T, L[j, j] = sqrt(s[0]), L[j+1:, j] = s[1:] / L[j, j]. Same
+    arithmetic as LAPACK's unblocked dpotf2; we avoid LAPACK here because a multithreaded BLAS calls
+    thousands of 169 x 169 factorisations 10x slower than this loop on a loaded machine (measured).
+    Raises ValueError if a matrix is not numerically positive definite."""
+    a = np.ascontiguousarray(np.moveaxis(mats, 0, -1))  # (P, P, k): the stack is the fast axis
+    npts = a.shape[0]
+    lower = np.zeros_like(a)
+    for j in range(npts):
+        s = a[j:, j] - np.einsum("ipk,pk->ik", lower[j:, :j], lower[j, :j]) if j else a[j:, j].copy()
+        if not np.all(s[0] > 0.0):
+            raise ValueError("the IEC coherence matrix is not numerically positive definite for this grid "
+                             "(points too close together); use a coarser grid")
+        d = np.sqrt(s[0])
+        lower[j:, j] = s / d
+    return np.moveaxis(lower, -1, 0)
+
+
 def correlated_unit_phasors(freqs_hz: np.ndarray, dist_unique_m: np.ndarray, dist_index: np.ndarray,
                             phases: np.ndarray, mean_mps: float, coherence_scale_m: float,
                             chunk: int | None = None) -> np.ndarray:
@@ -45,31 +69,29 @@ def correlated_unit_phasors(freqs_hz: np.ndarray, dist_unique_m: np.ndarray, dis
         (P, P) distance matrix, so the coherence is evaluated nd times per frequency, not P^2.
     phases : (nf, P) independent random phases (rad).
     Returns (nf, P) complex: the Fourier coefficients per unit amplitude sqrt(S df) at each point, whose
-    cross-spectral matrix is exactly Coh(f) (E[z z^H] = L L^H = Coh).
+    cross-spectral matrix is Coh(f) (E[z z^H] = L L^H = Coh; see the tolerances above).
     """
     nf, npts = phases.shape
     out = np.exp(1j * phases)
     positive = dist_unique_m[dist_unique_m > 0]
     if npts < 2 or positive.size == 0:
         return out
-    # The largest off-diagonal coherence sits at the smallest separation; above the frequency where it
-    # drops below IDENTITY_TOL the factor is the identity (to that tolerance) and is skipped.
-    rmin = positive.min()
-    coh_max = iec_coherence(freqs_hz, rmin, mean_mps, coherence_scale_m)
-    active = np.nonzero(coh_max >= IDENTITY_TOL)[0]
+    # The largest off-diagonal coherence sits at the smallest separation; it decides the regime.
+    coh_max = iec_coherence(freqs_hz, positive.min(), mean_mps, coherence_scale_m)
     if chunk is None:
         chunk = max(1, int(4e6 // (npts * npts)))  # ~32 MB of float64 per chunk
-    for start in range(0, active.size, chunk):
-        idx = active[start:start + chunk]
-        coh_u = iec_coherence(freqs_hz[idx, None], dist_unique_m[None, :], mean_mps, coherence_scale_m)
-        mats = coh_u[:, dist_index]  # (k, P, P)
-        try:
-            lower = np.linalg.cholesky(mats)
-        except np.linalg.LinAlgError:
-            raise ValueError("the IEC coherence matrix is numerically singular for this grid "
-                             "(points too close together); use a coarser grid") from None
-        # Real matmuls on (cos, sin): L is real, and a complex matmul would first copy L to complex.
-        reim = np.stack((out[idx].real, out[idx].imag), axis=-1)
-        prod = np.matmul(lower, reim)
-        out[idx] = prod[..., 0] + 1j * prod[..., 1]
+    for exact, sel in ((True, coh_max >= FIRST_ORDER_TOL),
+                       (False, (coh_max < FIRST_ORDER_TOL) & (coh_max >= IDENTITY_TOL))):
+        active = np.nonzero(sel)[0]
+        for start in range(0, active.size, chunk):
+            idx = active[start:start + chunk]
+            coh_u = iec_coherence(freqs_hz[idx, None], dist_unique_m[None, :], mean_mps, coherence_scale_m)
+            mats = coh_u[:, dist_index]  # (k, P, P)
+            # Real matmuls on (cos, sin): L is real, and a complex matmul would first copy L to complex.
+            reim = np.stack((out[idx].real, out[idx].imag), axis=-1)
+            if exact:
+                prod = np.matmul(batched_cholesky(mats), reim)
+            else:
+                prod = reim + np.matmul(np.tril(mats, -1), reim)  # (I + strict_lower(C)) z
+            out[idx] = prod[..., 0] + 1j * prod[..., 1]
     return out
