@@ -11,7 +11,7 @@ from rthm_mj.tower.params import TARGET_COM_Z_M, TARGET_MASS_KG, LoadingParams, 
 
 
 def test_beam_without_tip_mass_is_the_textbook_cantilever():
-    # Blevins (1979) table 8-1: f1 = (1.87510407)^2 / (2 pi) sqrt(EI / (mu L^4))
+    # clamped-free beam (Blevins 1979, ch. 8): f1 = (1.87510407)^2 / (2 pi) sqrt(EI / (mu L^4))
     f = cantilever_tip_mass_f1_hz(2.0, 3.0, 1.5, 0.0)
     assert f == pytest.approx(1.87510407**2 / (2 * math.pi) * math.sqrt(2.0 / (3.0 * 1.5**4)), rel=1e-8)
 

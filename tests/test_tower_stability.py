@@ -84,12 +84,12 @@ def test_without_armature_the_chain_blows_up():
 
 
 def test_armature_barely_moves_the_first_mode():
-    # the armature's effect on f1 before retuning (tune.py claims < 0.1 %)
+    # the armature's effect on f1 before retuning: measured 6e-5 (tune.py); allowed 1e-4
     t = TowerParams(segments=20, damping_ratio=0.0)
     tu = tune_tower(t)
     with_a = make_spec(t, None, JointSettings(tu.stiffness_Nm_per_rad, 0.0, tu.armature_kgm2)).compile()
     without = make_spec(t, None, JointSettings(tu.stiffness_Nm_per_rad, 0.0, 0.0)).compile()
     f_a = modal_analysis(with_a).f_fa_hz[0]
     f_0 = modal_analysis(without).f_fa_hz[0]
-    assert 0 < 1 - f_a / f_0 < 1e-3
+    assert 0 < 1 - f_a / f_0 < 1e-4
     assert math.isfinite(f_a)

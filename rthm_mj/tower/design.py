@@ -71,8 +71,9 @@ def _tip_mass_determinant(beta: float, length_m: float, mu_kg_per_m: float, tip_
                           tip_inertia_kgm2: float, tip_offset_m: float) -> float:
     # Clamped root: w = A (cosh bx - cos bx) + B (sinh bx - sin bx) (w(0) = w'(0) = 0).
     # Free end carrying a rigid body (mass M, inertia J about its centre, centre a distance e beyond the
-    # beam end along the axis); from the variation of the Lagrangian (Blevins, Formulas for natural frequency
-    # and mode shape, 1979, table 8-1 case with tip mass and rotary inertia, generalised to an offset centre):
+    # beam end along the axis); natural boundary conditions from the variation of the Lagrangian (the classical
+    # tip-mass-and-rotary-inertia conditions, e.g. Blevins, Formulas for Natural Frequency and Mode Shape, 1979,
+    # ch. 8, generalised here to an offset centre):
     #   EI w''(L)  = w^2 [ (J + M e^2) w'(L) + M e w(L) ]      (moment balance)
     #   EI w'''(L) = -w^2 M [ w(L) + e w'(L) ]                 (shear balance)
     # with w^2 = beta^4 EI / mu; divided by EI below so that only beta^4 / mu appears.
@@ -96,7 +97,7 @@ def cantilever_tip_mass_f1_hz(ei_Nm2: float, mu_kg_per_m: float, length_m: float
     and centre offset e beyond the beam end: the lowest root of the exact frequency equation (no gravity,
     no shear deformation, no rotary inertia of the beam itself).
 
-    Without tip body it gives beta1 L = 1.8751 (Blevins 1979, table 8-1)."""
+    Without tip body it gives beta1 L = 1.8751 (Blevins 1979, clamped-free beam)."""
     for name, value in (("ei_Nm2", ei_Nm2), ("mu_kg_per_m", mu_kg_per_m), ("length_m", length_m)):
         if not (math.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be a finite number > 0, got {value}")

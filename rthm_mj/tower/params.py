@@ -10,7 +10,7 @@ bending frequency 3.15 Hz. "Total mass" here is the tower tube + base flange + t
 cell and link are not part of it). With the block a solid aluminium cylinder resting on the tube top and centred
 at the scaled hub height (its height is then 2 (1.0 - 0.9733) m), we fixed the flange outer diameter (60 mm) and
 solved the three targets for tube outer diameter, wall and block diameter with the exact Euler-Bernoulli
-tip-body frequency aiming a little above 3.15 Hz (gravity's geometric softening takes about 1.5 % off), then
+tip-body frequency aiming a little above 3.15 Hz (gravity's geometric softening takes about 1.7 % off), then
 rounded to 0.1 mm and solved the flange thickness and block diameter again for mass and centre of mass. The
 rounded design meets mass and centre of mass within 0.05 % and its untuned 10-segment chain (with gravity) is
 within about 1 % of 3.15 Hz, so the package's tuning routine changes E I / h by only a few per cent.
@@ -188,9 +188,10 @@ class LoadingParams:
     block, and the force loop.
 
     The force loop is a pure transport delay followed by a first-order lag; with the defaults a 2 Hz sine sees
-    transport_delay_s + atan(2 pi f T) / (2 pi f) + (rod/link, ~0.01 ms) = 15 + 6.98 + ~0 = ~22 ms, the paper's
-    measured loop delay (Section 3, Fig. 2). The exact number is computed by
-    ``rthm_mj.tower.loading.loop_delay_s`` and printed by ``rthm modal``.
+    transport_delay_s + atan(2 pi f T) / (2 pi f) + (rod, link and tower) = 15 + 6.98 + 0.06 = 22.05 ms, the
+    paper's measured loop delay (Section 3, Fig. 2). The exact number is computed by
+    ``rthm_mj.tower.loading.loop_delay`` and printed by ``rthm modal``. Sampled at a 0.01 s exchange (command
+    held over each exchange) a sine test measures more, 25.7 ms (``benchmarks/bench_tower.py``).
     The link's resonance with the rod, sqrt(k / m) = 1000 rad/s (159 Hz), lies far above the 2 Hz to 12 Hz band
     of the test and keeps omega dt = 0.5 at the default 0.5 ms physics step."""
 
