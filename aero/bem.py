@@ -29,7 +29,10 @@ _EPS = 1e-6            # bracket end off phi = 0 (Ning 2014: the residual is sin
 _XTOL = 1e-10          # rad: bracket width at which the inflow angle is converged
 _FTOL = 1e-12          # residual at which the inflow angle is converged (the residual is O(0.1..1))
 _MAXIT = 100
-_WARM_HALF_WIDTH = 0.035  # rad (2 deg): warm-start bracket about the previous step's phi
+# warm-start brackets about the previous step's phi, tried in turn (rad: 1.1 deg, then 5.7 deg). Measured with
+# benchmarks/bench_aero_step.py: 8.1 (steady shear) / 8.4 (Kaimal 10 %) residual evaluations per step, against
+# 8.5 / 8.9 for a single 2 deg bracket. Where none holds a sign change, Ning's full bracket search runs.
+_WARM_HALF_WIDTHS = (0.02, 0.1)
 
 
 class BemConvergenceError(RuntimeError):
@@ -52,18 +55,23 @@ def inflow_residual(phi, vx, vy, theta, sigma_p, tip_c, hub_c, cl, cd, *, tan_in
     cn = cl * cphi + cd * sphi if ai_drag else cl * cphi
     k = sigma_p * cn / (4.0 * f_loss * sphi * sphi)
     pos = phi > 0.0
-    # momentum region and Buhl correction (phi > 0)
-    a_mom = k / (1.0 + k)
-    fk2 = 2.0 * f_loss * k
-    g1 = fk2 - (10.0 / 9.0 - f_loss)
-    g2 = np.maximum(fk2 - f_loss * (4.0 / 3.0 - f_loss), 0.0)
-    g3 = fk2 - (25.0 / 9.0 - 2.0 * f_loss)
-    small = np.abs(g3) < 1e-6
-    sq = np.sqrt(g2)
-    a_buhl = np.where(small, 1.0 - 0.5 / np.maximum(sq, 1e-300), (g1 - sq) / np.where(small, 1.0, g3))
-    # propeller brake (phi < 0): a = k / (k - 1) for k > 1, otherwise no momentum solution (dummy 0, as CCBlade)
-    a_brake = np.where(k > 1.0, k / np.where(k > 1.0, k - 1.0, 1.0), 0.0)
-    a = np.where(pos, np.where(k <= 2.0 / 3.0, a_mom, a_buhl), a_brake)
+    all_pos = bool(np.all(pos))
+    # momentum region (phi > 0): a = k / (1 + k) up to k = 2/3 (a = 0.4), Buhl's correction above
+    a = k / (1.0 + k)
+    high = k > 2.0 / 3.0
+    if np.any(high):
+        fk2 = 2.0 * f_loss * k
+        g1 = fk2 - (10.0 / 9.0 - f_loss)
+        g2 = np.maximum(fk2 - f_loss * (4.0 / 3.0 - f_loss), 0.0)
+        g3 = fk2 - (25.0 / 9.0 - 2.0 * f_loss)
+        small = np.abs(g3) < 1e-6
+        sq = np.sqrt(g2)
+        a_buhl = np.where(small, 1.0 - 0.5 / np.maximum(sq, 1e-300), (g1 - sq) / np.where(small, 1.0, g3))
+        a = np.where(high, a_buhl, a)
+    if not all_pos:
+        # propeller brake (phi < 0): a = k / (k - 1) for k > 1, else no momentum solution (dummy 0, as CCBlade)
+        a_brake = np.where(k > 1.0, k / np.where(k > 1.0, k - 1.0, 1.0), 0.0)
+        a = np.where(pos, a, a_brake)
     inv_lambda = vx / vy
     if tan_ind:
         ct = cl * sphi - cd * cphi if ti_drag else cl * sphi
@@ -74,7 +82,10 @@ def inflow_residual(phi, vx, vy, theta, sigma_p, tip_c, hub_c, cl, cd, *, tan_in
     else:
         ap = np.zeros_like(a)
         rhs = cphi * inv_lambda
-    resid = np.where(pos, sphi / (1.0 - a), sphi * (1.0 - k)) - rhs
+    if all_pos:
+        resid = sphi / (1.0 - a) - rhs
+    else:
+        resid = np.where(pos, sphi / (1.0 - a), sphi * (1.0 - k)) - rhs
     return resid, a, ap, f_loss
 
 
@@ -138,6 +149,10 @@ class RotorBEM:
         self._w_torque = (np.ones((self.n_sets, nb, 1)) * (w * cb * t.r_m * cb)).ravel()
         self.phi = None  # last solved inflow angles (warm start)
         self.n_residual_evals = 0
+
+    def reset_warm_start(self) -> None:
+        """Forget the previous solves (the next solve searches Ning's brackets from scratch)."""
+        self.phi = None
 
     # ----------------------------------------------------------------- geometry
     def blade_azimuths(self, rotor_azimuth_rad: float | np.ndarray) -> np.ndarray:
@@ -204,7 +219,7 @@ class RotorBEM:
         """Inflow angle of every element (rad). Elements with vx <= 0 or vy <= 0 get atan2(vx, vy).
 
         Vectorised Illinois (modified regula falsi) inside brackets that hold a sign change; warm-started from the
-        previous solve where its +-2 deg bracket still holds one, otherwise Ning's bracket search.
+        previous solve where a +-1.1 deg (else +-5.7 deg) bracket still holds one, otherwise Ning's bracket search.
         """
         phi = np.arctan2(vx, vy)
         active = self._live & (vx > 0.0) & (vy > 0.0)
@@ -221,11 +236,23 @@ class RotorBEM:
             # clip the warm bracket to the one of Ning's three intervals that holds the previous root
             r_lo = np.where(p0 > 0.5 * np.pi, 0.5 * np.pi, np.where(p0 > 0.0, _EPS, -0.25 * np.pi))
             r_hi = np.where(p0 > 0.5 * np.pi, np.pi - _EPS, np.where(p0 > 0.0, 0.5 * np.pi, -_EPS))
-            lo = np.clip(p0 - _WARM_HALF_WIDTH, r_lo, r_hi)
-            hi = np.clip(p0 + _WARM_HALF_WIDTH, r_lo, r_hi)
-            flo = self._resid(lo, vxa, vya, tha, c)
-            fhi = self._resid(hi, vxa, vya, tha, c)
-            bad = ~(flo * fhi <= 0.0)
+            lo = np.empty_like(p0); hi = np.empty_like(p0); flo = np.empty_like(p0); fhi = np.empty_like(p0)
+            bad = np.ones(p0.size, dtype=bool)
+            for width in _WARM_HALF_WIDTHS:
+                if bad.all():
+                    sub = slice(None)
+                    csub = c
+                else:
+                    sub = np.nonzero(bad)[0]
+                    csub = tuple(x[sub] for x in c)
+                l1 = np.clip(p0[sub] - width, r_lo[sub], r_hi[sub])
+                h1 = np.clip(p0[sub] + width, r_lo[sub], r_hi[sub])
+                fl1 = self._resid(l1, vxa[sub], vya[sub], tha[sub], csub)
+                fh1 = self._resid(h1, vxa[sub], vya[sub], tha[sub], csub)
+                lo[sub], hi[sub], flo[sub], fhi[sub] = l1, h1, fl1, fh1
+                bad[sub] = ~(fl1 * fh1 <= 0.0)
+                if not bad.any():
+                    break
             if bad.any():
                 cb = tuple(x[bad] for x in c)
                 l2, h2, fl2, fh2, found = self._full_brackets(vxa[bad], vya[bad], tha[bad], cb)

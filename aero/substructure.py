@@ -94,7 +94,7 @@ class AeroSubstructure:
         gen_t0 = getattr(self.initial, "gen_torque_Nm", None)
         self.controller.reset(omega0 * n_gear, pitch0, gen_t0)
         self.time_s = 0.0
-        self.rotor.phi = None
+        self.rotor.reset_warm_start()
         psi = self._psi_offsets + self.drivetrain.azimuth_rad
         vx, vy = self.rotor.inflow(self._sample_wind(psi), omega0, psi)
         self._initial_thrust = self.rotor.loads(vx, vy, pitch0, warm=False)[0]
