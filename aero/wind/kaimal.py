@@ -21,6 +21,9 @@ short of sigma^2 because the band misses f < df/2 (for 380 s at 11.4 m/s about 1
 so the hub point's sample std equals the request exactly: TurbSim's ScaleIEC = 1 ("use hub scale
 uniformly"; TurbSim has no default for it, its NREL example inputs use 0). ``scaling="none"`` is
 ScaleIEC = 0: the spectrum at the resolved frequencies is exactly Kaimal and the sample TI is lower.
+The price of exact TI on a short record: the resolved spectrum is raised by factor^2, for 380 s records
+1.23 at 8 m/s, 1.17 at 11.4 m/s, 1.11 at 18 m/s (``meta["scale_factors"]``; tested in closed form);
+records of an hour or more bring it within a few percent.
 """
 
 from __future__ import annotations
