@@ -95,3 +95,47 @@ def operating_point(turbine, wind_mps: float, *, n_azimuth: int = 4, n_grid: int
                           gen_torque_Nm=float(t_gen), thrust_N=loads.thrust_N, torque_Nm=loads.torque_Nm,
                           power_W=loads.power_W, ct=loads.ct, cp=loads.cp,
                           region=torque_region(p, w_gen, math.radians(pitch)))
+
+
+def openfast_comparison(turbine, winds_mps, curve_file=None) -> list[dict]:
+    """Our operating points next to the OpenFAST steady curve (rigid onshore NREL 5 MW, baseline controller),
+    interpolated at ``winds_mps``: aerodynamic thrust RtAeroFxh, aerodynamic power RtAeroMxh x RotSpeed, rotor
+    speed and pitch. Returns one dict per wind speed (SI, thrust in N, power in W)."""
+    from aero.turbine import OPENFAST_CURVE
+
+    path = OPENFAST_CURVE if curve_file is None else curve_file
+    c = np.genfromtxt(path, names=True, delimiter="\t")
+    for name in ("WS_ms", "RtAeroFxh_kN", "RtAeroMxh_kNm", "RotSpeed_rpm", "BldPitch_deg"):
+        if c.dtype.names is None or name not in c.dtype.names:
+            raise ValueError(f"{path}: column {name} missing from the OpenFAST curve")
+    rows = []
+    for u in winds_mps:
+        u = float(u)
+        if not (c["WS_ms"][0] <= u <= c["WS_ms"][-1]):
+            raise ValueError(f"wind {u} m/s outside the OpenFAST curve [{c['WS_ms'][0]}, {c['WS_ms'][-1]}] m/s")
+        op = operating_point(turbine, u)
+
+        def of(name):
+            return float(np.interp(u, c["WS_ms"], c[name]))
+
+        rows.append({
+            "wind_mps": u, "thrust_N": op.thrust_N, "openfast_thrust_N": of("RtAeroFxh_kN") * 1e3,
+            "power_W": op.power_W,
+            "openfast_power_W": of("RtAeroMxh_kNm") * 1e3 * of("RotSpeed_rpm") * math.pi / 30.0,
+            "rotor_speed_rpm": op.rotor_speed_rpm, "openfast_rotor_speed_rpm": of("RotSpeed_rpm"),
+            "pitch_deg": op.pitch_deg, "openfast_pitch_deg": of("BldPitch_deg"), "region": op.region,
+        })
+    return rows
+
+
+def format_comparison(rows: list[dict]) -> str:
+    """Fixed-width table of ``openfast_comparison`` rows (thrust and power in kN / kW, deviations in %)."""
+    lines = ["  U[m/s] region  thrust[kN] OpenFAST  dev%   Paero[kW]  OpenFAST  dev%    rpm  OpenFAST  pitch OpenFAST"]
+    for r in rows:
+        lines.append(
+            f"  {r['wind_mps']:5.1f}  {r['region']:>5s}  {r['thrust_N'] / 1e3:9.1f} {r['openfast_thrust_N'] / 1e3:8.1f} "
+            f"{100 * (r['thrust_N'] / r['openfast_thrust_N'] - 1):+5.1f}  {r['power_W'] / 1e3:9.1f} "
+            f"{r['openfast_power_W'] / 1e3:9.1f} {100 * (r['power_W'] / r['openfast_power_W'] - 1):+5.1f}  "
+            f"{r['rotor_speed_rpm']:6.3f} {r['openfast_rotor_speed_rpm']:7.3f}  {r['pitch_deg']:6.2f} "
+            f"{r['openfast_pitch_deg']:6.2f}")
+    return "\n".join(lines)

@@ -59,3 +59,17 @@ def test_bem_out_of_range_arguments(capsys, argv):
         main(argv)
     assert exc.value.code == 2
     assert "must be" in capsys.readouterr().err
+
+
+def test_bem_openfast_curve_json(capsys):
+    out = _json(capsys, ["bem", "--openfast-curve", "--json"])
+    rows = out["rows"]
+    assert [r["wind_mps"] for r in rows] == [float(u) for u in range(5, 26)]
+    r18 = rows[13]
+    # thrust at 18 m/s within 6 % of OpenFAST's RtAeroFxh (reason in test_aero_operating_point)
+    assert abs(r18["thrust_N"] / r18["openfast_thrust_N"] - 1) < 0.06
+
+
+def test_bem_openfast_curve_refuses_other_arguments(capsys):
+    assert main(["bem", "--openfast-curve", "--wind", "8"]) == 2
+    assert "takes no --wind" in capsys.readouterr().err

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from aero.operating_point import operating_point
+from aero.operating_point import format_comparison, openfast_comparison, operating_point
 from aero.turbine import OPENFAST_CURVE, load_turbine
 
 
@@ -55,26 +55,18 @@ def test_regions_follow_the_torque_law(turbine):
     assert operating_point(turbine, 11.4).region == "3"
 
 
-def test_whole_curve_against_openfast_table(curve, turbine, capsys):
-    """Prints the 5-25 m/s comparison (run with -s to see it) and checks the broad agreement of every column."""
-    rows = []
-    for u in np.arange(5.0, 25.01, 1.0):
-        op = operating_point(turbine, float(u))
-        rows.append((u, op.thrust_N / 1e3, _of(curve, "RtAeroFxh_kN", u), op.power_W / 1e3,
-                     _of(curve, "RtAeroMxh_kNm", u) * _of(curve, "RotSpeed_rpm", u) * math.pi / 30,
-                     op.rotor_speed_rpm, _of(curve, "RotSpeed_rpm", u), op.pitch_deg, _of(curve, "BldPitch_deg", u)))
-    with capsys.disabled():
-        print("\n  U[m/s]  thrust[kN] OpenFAST   dev%   Paero[kW]  OpenFAST   dev%   rpm   OpenFAST  pitch  OpenFAST")
-        for r in rows:
-            print(f"  {r[0]:5.1f}  {r[1]:9.1f} {r[2]:9.1f} {100 * (r[1] / r[2] - 1):+6.1f}  {r[3]:9.1f} {r[4]:9.1f} "
-                  f"{100 * (r[3] / r[4] - 1):+6.1f}  {r[5]:6.3f} {r[6]:6.3f}  {r[7]:6.2f} {r[8]:6.2f}")
-    a = np.array(rows)
-    # thrust within 8 % everywhere (reason above), rotor speed within 2.5 % (region 2 runs faster by
-    # sqrt(CP ratio)), pitch within 1 deg (region 3 pitch follows the CP difference), power within 8 %.
-    assert np.all(np.abs(a[:, 1] / a[:, 2] - 1) < 0.08)
-    assert np.all(np.abs(a[:, 5] / a[:, 6] - 1) < 0.025)
-    assert np.all(np.abs(a[:, 7] - a[:, 8]) < 1.0)
-    assert np.all(np.abs(a[:, 3] / a[:, 4] - 1) < 0.08)
+def test_whole_curve_against_openfast_table(turbine):
+    """The 5-25 m/s comparison (printed; see it with ``pytest -s`` or ``rthm bem --openfast-curve``) and the
+    broad agreement of every column."""
+    rows = openfast_comparison(turbine, np.arange(5.0, 25.01, 1.0))
+    print("\n" + format_comparison(rows))
+    dev = lambda k: np.array([r[k] / r["openfast_" + k] - 1.0 for r in rows])  # noqa: E731
+    # thrust and power within 8 % everywhere (reason above); rotor speed within 2.5 % (region 2 runs faster by
+    # about the cube root of the CP ratio); pitch within 1 deg (region 3 pitch absorbs the CP difference)
+    assert np.all(np.abs(dev("thrust_N")) < 0.08)
+    assert np.all(np.abs(dev("power_W")) < 0.08)
+    assert np.all(np.abs(dev("rotor_speed_rpm")) < 0.025)
+    assert np.all([abs(r["pitch_deg"] - r["openfast_pitch_deg"]) < 1.0 for r in rows])
 
 
 def test_operating_point_refuses_bad_wind(turbine):

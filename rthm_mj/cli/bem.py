@@ -2,6 +2,7 @@
 
     rthm bem --wind U --rpm R --pitch P [--json]      loads at a given rotor speed and pitch
     rthm bem --wind U --operating-point [--json]      steady operating point with the baseline controller
+    rthm bem --openfast-curve [--json]                 operating points 5-25 m/s next to the OpenFAST curve
 """
 
 from __future__ import annotations
@@ -12,12 +13,15 @@ from rthm_mj.cli._common import float_in, print_json
 def register(subparsers) -> None:
     p = subparsers.add_parser("bem", help="steady BEM rotor loads or operating point (full scale)",
                               description=__doc__.split("\n\n")[0])
-    p.add_argument("--wind", type=float_in("--wind", 0.0, 60.0, lo_open=True), required=True,
+    p.add_argument("--wind", type=float_in("--wind", 0.0, 60.0, lo_open=True),
                    help="hub-height wind speed, m/s (0, 60]")
     p.add_argument("--rpm", type=float_in("--rpm", 0.0, 30.0), help="rotor speed, rpm [0, 30]")
     p.add_argument("--pitch", type=float_in("--pitch", -30.0, 90.0), help="collective blade pitch, deg [-30, 90]")
     p.add_argument("--operating-point", action="store_true",
                    help="solve rotor speed and pitch with the baseline controller's steady laws")
+    p.add_argument("--openfast-curve", action="store_true",
+                   help="compare the operating points at 5, 6, ..., 25 m/s with the OpenFAST steady curve "
+                        "(NREL 5 MW only)")
     p.add_argument("--shear", type=float_in("--shear", 0.0, 1.0), default=0.0,
                    help="power-law shear exponent for --rpm/--pitch loads [0, 1] (default 0)")
     p.add_argument("--blade-file", help="AeroDyn v15 blade file (default: NREL 5 MW)")
@@ -30,6 +34,24 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from rthm_mj.errors import ConfigError
 
+    if args.openfast_curve:
+        if args.wind is not None or args.rpm is not None or args.pitch is not None or args.operating_point:
+            raise ConfigError("--openfast-curve takes no --wind, --rpm, --pitch or --operating-point")
+        if args.blade_file or args.aerodyn_file or args.airfoil_dir:
+            raise ConfigError("--openfast-curve compares the built-in NREL 5 MW only")
+        import numpy as np
+
+        from aero.operating_point import format_comparison, openfast_comparison
+        from aero.turbine import load_turbine
+
+        rows = openfast_comparison(load_turbine(), np.arange(5.0, 25.01, 1.0))
+        if args.json:
+            print_json({"rows": rows})
+        else:
+            print(format_comparison(rows))
+        return 0
+    if args.wind is None:
+        raise ConfigError("--wind is required (m/s, in (0, 60])")
     if args.operating_point:
         if args.rpm is not None or args.pitch is not None:
             raise ConfigError("--operating-point solves rotor speed and pitch: do not give --rpm or --pitch")
