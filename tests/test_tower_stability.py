@@ -70,8 +70,9 @@ def test_attached_undamped_model_is_stable():
     assert np.all(np.isfinite(e)) and np.ptp(e) <= 1.1 * 2 * math.pi * f1 * tm.tower.dt_physics_s * 0.5 * abs(x[0])
 
 
-def test_without_armature_the_chain_blows_up():
+def test_without_armature_the_chain_blows_up(tmp_path, monkeypatch):
     # why the armature is there: at N = 20 the undamped chain's highest mode has w dt = 36 >> 2
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its instability warning to MUJOCO_LOG.TXT in the cwd
     t = TowerParams(segments=20, damping_ratio=0.0)
     tu = tune_tower(t)
     m = make_spec(t, None, JointSettings(tu.stiffness_Nm_per_rad, 0.0, 0.0)).compile()
