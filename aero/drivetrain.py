@@ -1,9 +1,11 @@
 """Rigid drivetrain of the rotor: one rotational degree of freedom (the low-speed shaft).
 
 J dOmega/dt = Q_aero - N * T_gen / eta with J = J_rotor + N^2 J_gen (Jonkman et al. 2009, sec. 5; the generator
-inertia about the high-speed shaft is reflected through the gearbox ratio N = 97 squared). The drivetrain
-torsional spring of ElastoDyn (8.68e8 N m/rad, first torsion mode ~6 Hz) is deliberately not modelled: the
-hybrid loop steps the rotor every ~0.095 s full scale (Nyquist ~5 Hz), so the mode could not be resolved.
+inertia about the high-speed shaft is reflected through the gearbox ratio N = 97 squared). The ElastoDyn
+drivetrain torsional spring (8.68e8 N m/rad, damper 6.2e6 N m s/rad) is deliberately not modelled: with rigid
+blades its free-free mode sqrt(k (1/J_rotor + 1/(N^2 J_gen))) is at 2.2 Hz (test_aero_control), which a rotor
+stepped every ~0.095 s full scale (omega dt = 1.3) could not integrate accurately with an explicit step, and the
+thrust the hybrid loop needs does not depend on it.
 Explicit state, ``reset()``; full-scale SI units, radians.
 """
 

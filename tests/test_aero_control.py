@@ -123,3 +123,13 @@ def test_fixed_rpm_and_no_pitch_control_options():
     out = [fixed.step(0.0) for _ in range(200)]
     assert all(s.rotor_speed_rpm == pytest.approx(9.0, rel=1e-12) for s in out)
     assert out[-1].gen_torque_Nm == pytest.approx(out[-1].torque_Nm / t.drivetrain.gearbox_ratio, rel=1e-12)
+
+
+def test_omitted_torsion_mode_frequency():
+    """The drivetrain torsion mode the rigid model leaves out (docstring of aero.drivetrain): 2.2 Hz with rigid
+    blades, from the ElastoDyn spring and the inertias (two-inertia closed form)."""
+    d = DrivetrainParams()
+    k = 8.67637e8
+    w = math.sqrt(k * (1.0 / d.rotor_inertia_kg_m2 + 1.0 / (d.gearbox_ratio ** 2 * d.generator_inertia_kg_m2)))
+    assert w / (2 * math.pi) == pytest.approx(2.2, abs=0.05)
+    assert w * 0.01 * math.sqrt(90.0) > 1.0    # too coarse a step for this mode

@@ -73,3 +73,15 @@ def test_operating_point_refuses_bad_wind(turbine):
     for bad in (-2.0, 0.0, float("nan"), 200.0):
         with pytest.raises(ValueError, match="wind_mps"):
             operating_point(turbine, bad)
+
+
+def test_rated_wind_speed_matches_jonkman_2009(turbine):
+    """Jonkman et al. 2009 Table 1-1: rated wind speed 11.4 m/s. Our rated speed is where the steady power first
+    reaches VS_RtPwr; tolerance 1 %: the rated speed goes as CP^(-1/3), and our CP is within ~1 % of WT_Perf's
+    0.482 (test_aero_bem), which is where Jonkman's figure comes from (with FAST/AeroDyn 13 rounding)."""
+    from scipy.optimize import brentq
+
+    rated = turbine.controller.vs_rated_power_W
+    u_rated = brentq(lambda u: operating_point(turbine, u).power_W - (1.0 - 1e-6) * rated, 10.5, 11.6, xtol=1e-4)
+    print(f"\nrated wind speed {u_rated:.3f} m/s (Jonkman 2009: 11.4 m/s)")
+    assert u_rated == pytest.approx(11.4, rel=0.01)
