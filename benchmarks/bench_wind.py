@@ -6,6 +6,10 @@ Prints the median (and min/max) wall time over --repeat runs of
   - one u_at call for 3 blades x 19 elements at rotating positions (what the rotor does every ~0.095 s),
   - one hub_u call.
 Pin to one core for a single-core number:  taskset -c 0 python benchmarks/bench_wind.py [--repeat 5] [--json]
+
+With --statistics it also prints the generator's measured statistics that the tests bound: the u-spectrum
+over Kaimal in 6 log bands of 0.01-1 Hz and the largest |co-coherence - IEC| (4800 s, dt 0.5 s, 5 x 5 grid
+10 m apart, 8 seeds, as tests/test_aero_wind_kaimal.py), and the hub scale factor^2 of 380 s records.
 """
 
 from __future__ import annotations
@@ -33,10 +37,53 @@ def _per_call(fn, calls: int, repeat: int) -> list[float]:
     return [t / calls for t in _times(lambda: [fn(i) for i in range(calls)], repeat)]
 
 
+def _statistics() -> dict:
+    from scipy import signal
+
+    from aero.wind import iec_coherence, kaimal_field, kaimal_psd
+
+    u, ti, dt, dur = 10.0, 15.0, 0.5, 4800.0
+    fields = [kaimal_field(u, ti, dur, dt, seed, ny=5, nz=5, grid_width_m=40.0, grid_height_m=40.0,
+                           rotor_diameter_m=40.0) for seed in range(8)]
+    nt = fields[0].nt
+    freqs = np.fft.rfftfreq(nt, dt)
+    pxx = np.zeros(freqs.size)
+    for f in fields:
+        x = (f.u - f.u.mean(axis=0)).reshape(nt, -1)
+        pxx += np.mean(2.0 * np.abs(np.fft.rfft(x, axis=0)) ** 2 * dt / nt, axis=1) / len(fields)
+    skai = kaimal_psd(freqs, ti / 100 * u, 8.1 * 42.0, u)
+    edges = np.geomspace(0.01, 1.0, 7)
+    ratios = [float(pxx[(freqs >= a) & (freqs < b)].mean() / skai[(freqs >= a) & (freqs < b)].mean())
+              for a, b in zip(edges[:-1], edges[1:])]
+    out = {"band_edges_hz": [round(float(e), 4) for e in edges], "u_psd_over_kaimal": [round(r, 4) for r in ratios],
+           "hub_factor2_4800s": round(fields[0].meta["scale_factors"][0] ** 2, 4)}
+    for comp, lag in (("u", 1), ("u", 2), ("v", 1), ("w", 1)):
+        sab = saa = sbb = 0.0
+        for f in fields:
+            x = getattr(f, comp) - getattr(f, comp).mean(axis=0)
+            a = np.array([x[:, i, j] for i in range(5 - lag) for j in range(5)]
+                         + [x[:, i, j] for i in range(5) for j in range(5 - lag)])
+            b = np.array([x[:, i + lag, j] for i in range(5 - lag) for j in range(5)]
+                         + [x[:, i, j + lag] for i in range(5) for j in range(5 - lag)])
+            fr, pab = signal.csd(a, b, fs=1 / dt, nperseg=512, axis=-1)
+            sab = sab + pab.real.mean(axis=0)
+            saa = saa + signal.welch(a, fs=1 / dt, nperseg=512, axis=-1)[1].mean(axis=0)
+            sbb = sbb + signal.welch(b, fs=1 / dt, nperseg=512, axis=-1)[1].mean(axis=0)
+        coh = sab / np.sqrt(saa * sbb)
+        target = iec_coherence(fr, 10.0 * lag, u, 8.1 * 42.0) if comp == "u" else 0.0 * fr
+        sel = (fr > 0.008) & ((target >= 0.05) if comp == "u" else (fr < 0.5))
+        out[f"max_abs_cocoh_error_{comp}_r{10 * lag}m"] = round(float(np.max(np.abs(coh[sel] - target[sel]))), 4)
+    for mean, ti_ in ((8.0, 17.0), (11.4, 17.0), (18.0, 17.0)):
+        fac = kaimal_field(mean, ti_, 380.0, 0.05, 1).meta["scale_factors"][0]
+        out[f"hub_factor2_380s_{mean:g}mps"] = round(fac ** 2, 4)
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeat", type=int, default=5)
     p.add_argument("--json", action="store_true")
+    p.add_argument("--statistics", action="store_true", help="also print spectrum/coherence statistics")
     args = p.parse_args(argv)
 
     from aero.wind import kaimal_field, read_bts, write_bts
@@ -75,11 +122,16 @@ def main(argv=None) -> int:
         "hub_u": stats(hu, "us", 1e6),
         "repeat": args.repeat,
     }
+    if args.statistics:
+        res["statistics"] = _statistics()
     if args.json:
         print(json.dumps(res, indent=2))
     else:
         for k, v in res.items():
-            if isinstance(v, dict):
+            if k == "statistics":
+                for a, b in v.items():
+                    print(f"{a:34s} {b}")
+            elif isinstance(v, dict):
                 print(f"{k:34s} " + "  ".join(f"{a} {b:.4g}" for a, b in v.items()))
             else:
                 print(f"{k:34s} {v}")
