@@ -25,7 +25,12 @@ from aero.operating_point import operating_point
 
 @dataclass(frozen=True)
 class AeroSample:
-    """One step's output (full scale). ``thrust_N`` is the aerodynamic thrust along the shaft."""
+    """One step's output (full scale), evaluated at ``time_s`` (the start of the step).
+
+    ``thrust_N``/``torque_Nm``: aerodynamic rotor thrust along the shaft (OpenFAST RtAeroFxh) and torque;
+    ``power_W`` = torque x rotor speed; ``hub_wind_mps``: the undisturbed hub-height wind (not minus the hub
+    velocity); ``gen_torque_Nm``: generator torque on the high-speed shaft.
+    """
 
     thrust_N: float
     torque_Nm: float

@@ -71,7 +71,7 @@ def test_pitch_rate_and_torque_rate_limits_and_anti_windup():
 
 def test_rigid_drivetrain_inertia_and_ramp():
     d = DrivetrainParams()
-    # J = J_rotor + N^2 J_gen (Jonkman 2009 sec. 5: 38 677 056 + 97^2 x 534.116)
+    # J = J_rotor + N^2 J_gen with the TOML constants (38 677 041 + 97^2 x 534.116 kg m^2)
     assert d.total_inertia_kg_m2 == pytest.approx(38677041.0 + 97.0 ** 2 * 534.116, rel=1e-12)
     dt = RigidDrivetrain(d, 1.0)
     for _ in range(100):

@@ -30,7 +30,7 @@ def _steady(u, shear=0.2):
 
 
 def _line(f, p, f0):
-    """PSD at the bin nearest f0 relative to the median PSD of the band 0.05-3 Hz away from rotor harmonics."""
+    """PSD at the frequency bin nearest f0."""
     return p[np.argmin(np.abs(f - f0))]
 
 
