@@ -81,11 +81,8 @@ def test_rigid_drivetrain_inertia_and_ramp():
 
 
 def _wind(mean, shear=0.0, step=None):
-    try:
-        from aero.wind import StepWind, SteadyWind
-    except ImportError:  # pragma: no cover - before aero.wind exists
-        from aero_helpers import PowerLawWind
-        return PowerLawWind(mean, shear_exponent=shear, step=step)
+    from aero.wind import StepWind, SteadyWind
+
     if step is None:
         return SteadyWind(mean, shear_exponent=shear)
     return StepWind(mean, step[1], step[0], shear_exponent=shear)

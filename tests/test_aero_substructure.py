@@ -21,11 +21,8 @@ def turbine():
 
 
 def _steady(u, shear=0.2):
-    try:
-        from aero.wind import SteadyWind
-    except ImportError:  # pragma: no cover
-        from aero_helpers import PowerLawWind
-        return PowerLawWind(u, shear_exponent=shear)
+    from aero.wind import SteadyWind
+
     return SteadyWind(u, shear_exponent=shear)
 
 
@@ -52,8 +49,9 @@ def test_sheared_steady_wind_gives_3p_and_6p_but_no_1p(turbine):
 
 
 def test_turbulence_adds_1p_through_rotational_sampling(turbine):
-    wind = pytest.importorskip("aero.wind")
-    field = wind.kaimal_field(11.4, 10.0, 400.0, 0.1, seed=7, ny=15, nz=15, grid_width_m=150.0,
+    from aero.wind import kaimal_field
+
+    field = kaimal_field(11.4, 10.0, 400.0, 0.1, seed=7, ny=15, nz=15, grid_width_m=150.0,
                               grid_height_m=150.0)
     sub = AeroSubstructure(turbine, field, DT, fixed_rpm=12.1)
     f, p = _thrust_psd(sub, 4096)
