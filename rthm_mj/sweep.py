@@ -20,6 +20,7 @@ scale, in milliseconds (``None`` = the tower model's default).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import itertools
@@ -32,6 +33,7 @@ import time
 import tomllib
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -369,15 +371,43 @@ def _canon(cfg) -> str:
     return json.dumps(cfg, sort_keys=True, default=str)
 
 
+#: Thread counts of the numerical libraries in the worker processes, unless the user set them: N workers on N
+#: cores should not each start a BLAS/OpenMP thread per core (oversubscription). One thread also fixes the
+#: summation order of threaded reductions, so every worker computes the same bits.
+WORKER_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+@contextlib.contextmanager
+def _worker_env():
+    """Set WORKER_THREAD_ENV (where not set) for the spawned workers, which inherit the environment."""
+    added = {k: v for k, v in WORKER_THREAD_ENV.items() if k not in os.environ}
+    os.environ.update(added)
+    try:
+        yield
+    finally:
+        for k in added:
+            os.environ.pop(k, None)
+
+
 def _run_processes(tasks: list[dict], workers: int, on_row) -> None:
-    # spawn: a fresh interpreter per worker (fork is unsafe with MuJoCo/BLAS threads in the driver)
-    with ProcessPoolExecutor(max_workers=min(workers, max(1, len(tasks))), mp_context=get_context("spawn")) as ex:
+    # spawn: a fresh interpreter per worker (fork is unsafe with MuJoCo/BLAS threads in the driver). The thread
+    # settings stay in the driver's environment while the pool lives, since the pool may start workers late.
+    n = min(workers, max(1, len(tasks)))
+    with _worker_env(), ProcessPoolExecutor(max_workers=n, mp_context=get_context("spawn")) as ex:
         pending = {ex.submit(execute_run, t) for t in tasks}
         try:
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for f in finished:
-                    on_row(f.result())
+                    try:
+                        row = f.result()
+                    except BrokenProcessPool as exc:
+                        raise RthmError(
+                            f"a worker process died ({exc}); the finished runs are saved, run the sweep again to "
+                            "resume (a run that kills its process shows up in the per-run error.txt files only "
+                            "if it raised; try --workers 1 to find it)"
+                        ) from None
+                    on_row(row)
         except BaseException:  # Ctrl-C: drop what has not started; finished runs are already on disk
             for f in pending:
                 f.cancel()

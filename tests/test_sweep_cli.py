@@ -50,7 +50,8 @@ def test_cli_sweep_from_toml_with_a_failing_run(tmp_path, capsys):
     "extra, match",
     [
         (["--delay-ms", "abc"], "delay_ms"),
-        (["--duration", "30"], "metrics_skip_full_s"),  # the default 20 s skip is more than half of 30 s
+        (["--delay-ms", "500"], "delay_ms"),
+        (["--skip", "5000"], "metrics_skip_full_s"),
         (["--run-fn", "nothing"], "MODULE:FUNCTION"),
         (["--config", "/nonexistent.toml"], "not found"),
     ],

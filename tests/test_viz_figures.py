@@ -83,8 +83,23 @@ def test_time_series_figures_plot_the_result_channels(result):
     assert "(full scale)" in fig.axes[0].get_ylabel()
     assert fig.axes[0].child_axes[0].get_ylabel() == "[mm] (model scale)"  # the secondary axis
     fig = vf.estimates_figure(result.test)
-    assert [ax.get_ylabel() for ax in fig.axes] == ["theta_0 [-]", "theta_1 [-]", "delay_steps [-]"]
+    assert [ax.get_ylabel() for ax in fig.axes] == ["parameters [-]", "delay_steps [exchanges]"]
     np.testing.assert_array_equal(fig.axes[0].lines[0].get_ydata(), result.test["Comp.theta_0"])
+    np.testing.assert_array_equal(fig.axes[0].lines[1].get_ydata(), result.test["Comp.theta_1"])
+
+
+def test_estimate_panels_leave_out_flags_and_counters():
+    res = synthetic_result(300, skip_full_s=5.0)
+    n = res.test.n
+    res.test.channels["Comp.saturated_force"] = np.zeros(n)
+    res.test.channels["Comp.fallback"] = np.r_[np.zeros(n - 1), 1.0]
+    res.test.channels["Comp.n_fallback"] = np.arange(n, dtype=float)
+    res.test.channels["Comp.delay_s"] = np.full(n, 0.022)
+    panels = vf.estimate_panels(res.test)
+    assert panels == [["Comp.theta_0", "Comp.theta_1"], ["Comp.delay_steps"], ["Comp.delay_s"]]
+    assert vf.estimate_panels(res.test, max_panels=2) == panels[:2]
+    fig = vf.estimates_figure(res.test)
+    assert fig.axes[2].get_ylabel() == "delay_s [s] (model scale)"
 
 
 def test_force_closeup_is_centred_on_the_largest_ec_error(result):
@@ -110,8 +125,8 @@ def test_skip_rows_follow_the_metrics_transient(result):
 
 
 def test_bad_records_are_refused(result):
-    short = synthetic_result(10, skip_full_s=0.0)
-    with pytest.raises(ValueError, match="at least 16"):
+    short = _stopped(synthetic_result(300, skip_full_s=5.0), 1)
+    with pytest.raises(ValueError, match="at least 2"):
         vf.thrust_figure(short)
     res = synthetic_result(300, skip_full_s=5.0)
     del res.test.channels["FCmd_[N]"]
@@ -119,3 +134,27 @@ def test_bad_records_are_refused(result):
         vf.forces_figure(res)
     with pytest.raises(ValueError, match="width_model_s"):
         vf.closeup_window(result, 0.0)
+
+
+def _stopped(res, n):
+    """The result with its test cut to the first ``n`` rows, as a test stopped by the safety interlock."""
+    res.test.channels = {k: v[:n] for k, v in res.test.channels.items()}
+    res.test.arrays = {k: v[:n] for k, v in res.test.arrays.items()}
+    res.test.status = f"stopped at t = {res.test['Time_[s]'][-1]:.3f} s (model): force tracking error"
+    return res
+
+
+def test_a_test_stopped_early_still_gets_its_figures(tmp_path):
+    # 12 exchanges recorded: fewer than the 16 a PSD needs (and than the 21 rows of the 20 s transient)
+    res = _stopped(synthetic_result(600), 12)
+    paths = vf.write_run_figures(res, tmp_path, dpi=50)
+    assert {"forces", "thrust", "thrust_psd", "tower_top"} <= set(paths)
+    fig = vf.thrust_psd_figure(res)
+    labels = [ln.get_label() for ln in fig.axes[0].lines]
+    assert any("too short for a PSD (12 samples)" in lab for lab in labels)
+    assert "stopped at t =" in vf.thrust_figure(res).axes[0].get_title()
+    # each record over its own length: the reference whole, the test up to where it stopped
+    a = vf.tower_top_figure(res).axes[0]
+    assert len(a.lines[0].get_ydata()) == 600 and len(a.lines[1].get_ydata()) == 12
+    # too short for the transient skip: the close-up searches the whole (short) record
+    assert vf._skip_rows(res, res.test) == 0

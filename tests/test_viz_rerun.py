@@ -113,10 +113,17 @@ class _Aero:
 
 
 class _Phys:
-    """Stand-in tower: first-order response of the top to the applied force (model scale)."""
+    """Stand-in tower: first-order response of the top to the applied force (model scale); three bodies."""
+
+    dt_exchange = 0.01
+    body_names = ("tower_base", "segment_0", "top_block")
 
     def __init__(self):
         self.t, self.x, self.v, self.f = 0.0, 0.0, 0.0, 0.0
+
+    def body_positions(self, out):
+        out[:] = [[0.0, 0.0, 0.11], [0.3 * self.x, 0.0, 0.5], [self.x, 0.0, 0.95]]
+        return out
 
     def apply_ideal_force(self, f):
         self.f = f
@@ -173,6 +180,13 @@ def test_run_loop_streams_chunks_during_the_run(tmp_path):
         np.testing.assert_array_equal(v, records[run]["RotThrust_[kN]"])
     _, g = read_scalars(path, "comp/gain")
     np.testing.assert_array_equal(g, records["test"]["Comp.gain"])
+    # the 3-D view streamed from the loop's body positions, every 5th row, while running
+    t, blocks = read_component(path, "tower3d/test/block", "Boxes3D:centers")
+    pos = records["test"].arrays["body_pos"]
+    keep = np.arange(0, 450, 5)
+    want = pos[0, 2] + 50.0 * (pos[keep, 2] - pos[0, 2])  # default magnification 50 about the first row
+    want[:, 2] = pos[keep, 2, 2]
+    np.testing.assert_allclose(np.array(blocks, dtype=float)[:, 0], want, atol=1e-5)  # float32 of ~1 m values
 
 
 @pytest.mark.parametrize(

@@ -46,10 +46,26 @@ def _figure(nrows=1, ncols=1, size=(9.0, 4.5), **kw):
     return fig, axes
 
 
-def _skip_rows(result: HybridTestResult) -> int:
-    skip_full = float(result.config.get("metrics_skip_full_s", 0.0) or 0.0)
-    tf = result.reference["TimeFull_[s]"]
-    return int(np.searchsorted(tf, tf[0] + skip_full)) if skip_full > 0 else 0
+MIN_PSD_SAMPLES = 16  # rthm_mj.metrics.psd needs at least 16 samples
+
+
+def skip_full_s(result: HybridTestResult) -> float:
+    """The start-up transient the metrics left out (full-scale s): ``metrics["skip_full_s"]`` when the run
+    reports it, else ``config["metrics_skip_full_s"]``."""
+    v = result.metrics.get("skip_full_s") if isinstance(result.metrics, dict) else None
+    if v is None:
+        v = result.config.get("metrics_skip_full_s", 0.0)
+    return float(v or 0.0)
+
+
+def _skip_rows(result: HybridTestResult, rec: RunRecord | None = None) -> int:
+    """Rows of ``rec`` (default the reference) inside the start-up transient; 0 when the record (e.g. a test
+    stopped early) would keep fewer than 16 samples after it."""
+    rec = result.reference if rec is None else rec
+    tf = rec["TimeFull_[s]"]
+    skip = skip_full_s(result)
+    k0 = int(np.searchsorted(tf, tf[0] + skip)) if skip > 0 and tf.size else 0
+    return k0 if rec.n - k0 >= MIN_PSD_SAMPLES else 0
 
 
 def _check(result: HybridTestResult, needed: tuple[str, ...]) -> None:
@@ -57,19 +73,26 @@ def _check(result: HybridTestResult, needed: tuple[str, ...]) -> None:
         missing = [k for k in needed if k not in rec.channels]
         if missing:
             raise ValueError(f"{run_name} record lacks channel(s) {', '.join(missing)}")
-        if rec.n < 16:
-            raise ValueError(f"{run_name} record has {rec.n} samples; figures need at least 16")
+        if rec.n < 2:
+            raise ValueError(f"{run_name} record has {rec.n} samples; figures need at least 2")
 
 
-def _common(result: HybridTestResult, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(time, test, reference) over the rows both records hold (a stopped test may be shorter)."""
-    n = min(result.test.n, result.reference.n)
-    return result.reference[_time_of(name)][:n], result.test[name][:n], result.reference[name][:n]
+def _test_label(result: HybridTestResult) -> str:
+    label = f"test ({result.config.get('compensator')})"
+    return label if result.test.completed else label + ", stopped early"
 
 
-def _time_of(name: str) -> str:
-    return "Time_[s]" if name in ("FDes_[N]", "FCmd_[N]", "FMeas_[N]", "Ec_[-]") or name.startswith("Mdl") \
-        else "TimeFull_[s]"
+def _status_note(result: HybridTestResult) -> str:
+    return "" if result.test.completed else f"\ntest {result.test.status}"
+
+
+def _two_runs(a, result: HybridTestResult, name: str, window: tuple[float, float] | None = None) -> None:
+    """Plot channel ``name`` of the reference and the test against full-scale time, each over its own length."""
+    for rec, label, color in ((result.reference, "reference simulation", REF_COLOR),
+                              (result.test, _test_label(result), TEST_COLOR)):
+        t = rec["TimeFull_[s]"]
+        sel = slice(None) if window is None else (t >= window[0]) & (t <= window[1])
+        a.plot(t[sel], rec[name][sel], color=color, lw=1.0, label=label)
 
 
 def rotor_harmonics_hz(rotor_rpm_mean: float) -> dict[str, float]:
@@ -96,7 +119,7 @@ def closeup_window(result: HybridTestResult, width_model_s: float = 4.0) -> tupl
     if not width_model_s > 0:
         raise ValueError(f"width_model_s must be > 0, got {width_model_s}")
     t, ec = result.test["Time_[s]"], result.test["Ec_[-]"]
-    k0 = _skip_rows(result)
+    k0 = _skip_rows(result, result.test)
     err = np.abs(ec[k0:] - 1.0)
     err[~np.isfinite(err)] = -1.0
     tc = t[k0 + int(np.argmax(err))]
@@ -117,9 +140,10 @@ def forces_figure(result: HybridTestResult, width_model_s: float = 4.0):
                                    ("FMeas_[N]", "measured $F_a$", "-", TEST_COLOR)):
         ax[0, 0].plot(t[sel], rec[name][sel], ls=ls, color=color, label=label, lw=1.2)
     ax[0, 0].set(xlabel="time [s] (model scale)", ylabel="actuator force [N] (model scale)",
-                 title=f"(a) close-up of the forces, compensator: {result.config.get('compensator')}")
+                 title=f"(a) close-up of the forces, compensator: {result.config.get('compensator')}"
+                 + _status_note(result))
     ax[0, 0].legend(loc="best")
-    k0 = _skip_rows(result)
+    k0 = _skip_rows(result, rec)
     ax[1, 0].plot(t[k0:], (rec["Ec_[-]"][k0:] - 1.0) * 100.0, color=TEST_COLOR, lw=0.8)
     ax[1, 0].axvspan(lo, hi, color="0.85", zorder=0, label="close-up window")
     ax[1, 0].set(xlabel="time [s] (model scale)", ylabel="$E_c - 1 = F_a/F_e - 1$ [%]",
@@ -131,17 +155,14 @@ def forces_figure(result: HybridTestResult, width_model_s: float = 4.0):
 def thrust_figure(result: HybridTestResult, width_full_s: float = 40.0):
     """Fig. 9: rotor thrust of the test and the reference (full scale), whole record and a close-up."""
     _check(result, ("TimeFull_[s]", "RotThrust_[kN]"))
-    t, test, ref = _common(result, "RotThrust_[kN]")
     fig, ax = _figure(2, 1, size=(9.0, 6.5))
     lo_m, _ = closeup_window(result, width_full_s / math.sqrt(FROUDE_90.lam))
     lo = lo_m * math.sqrt(FROUDE_90.lam)
-    sel = (t >= lo) & (t <= lo + width_full_s)
-    for a, s in ((ax[0, 0], slice(None)), (ax[1, 0], sel)):
-        a.plot(t[s], ref[s], color=REF_COLOR, lw=1.0, label="reference simulation")
-        a.plot(t[s], test[s], color=TEST_COLOR, lw=1.0, label=f"test ({result.config.get('compensator')})")
+    for a, window in ((ax[0, 0], None), (ax[1, 0], (lo, lo + width_full_s))):
+        _two_runs(a, result, "RotThrust_[kN]", window)
         a.set(xlabel="time [s] (full scale)", ylabel="rotor thrust [kN] (full scale)")
         a.legend(loc="best")
-    ax[0, 0].set_title("rotor thrust RotThrust, test vs reference")
+    ax[0, 0].set_title("rotor thrust RotThrust, test vs reference" + _status_note(result))
     ax[1, 0].set_title("close-up")
     return fig
 
@@ -149,16 +170,22 @@ def thrust_figure(result: HybridTestResult, width_full_s: float = 40.0):
 def thrust_psd_figure(result: HybridTestResult, segment_full_s: float | None = None):
     """Fig. 10: PSD of the rotor thrust (log-log) with 1P, 3P, 6P and the tower frequency marked."""
     _check(result, ("TimeFull_[s]", "RotThrust_[kN]", "RotSpeed_[rpm]"))
-    t, test, ref = _common(result, "RotThrust_[kN]")
-    k0 = _skip_rows(result)
-    dt = float(np.median(np.diff(t)))
     fig, ax = _figure(size=(9.0, 5.0))
     a = ax[0, 0]
-    for x, label, color in ((ref, "reference simulation", REF_COLOR),
-                            (test, f"test ({result.config.get('compensator')})", TEST_COLOR)):
-        f, p = psd(x[k0:], dt, segment_full_s)
+    for rec, label, color in ((result.reference, "reference simulation", REF_COLOR),
+                              (result.test, _test_label(result), TEST_COLOR)):
+        k0 = _skip_rows(result, rec)
+        if rec.n - k0 < MIN_PSD_SAMPLES:
+            a.plot([], [], color=color, label=f"{label}: too short for a PSD ({rec.n} samples)")
+            continue
+        dt = float(np.median(np.diff(rec["TimeFull_[s]"])))
+        f, p = psd(rec["RotThrust_[kN]"][k0:], dt, segment_full_s)
         a.loglog(f[1:], p[1:], color=color, lw=1.0, label=label)  # f = 0 cannot sit on a log axis
-    rpm = float(np.mean(result.test["RotSpeed_[rpm]"][k0:min(result.test.n, result.reference.n)]))
+    a.set_xscale("log")
+    a.set_yscale("log")
+    # marks from the mean rotor speed after the transient (of the test; of the reference if the test is short)
+    speed = result.test if result.test.n - _skip_rows(result, result.test) >= MIN_PSD_SAMPLES else result.reference
+    rpm = float(np.mean(speed["RotSpeed_[rpm]"][_skip_rows(result, speed):]))
     marks = rotor_harmonics_hz(rpm)
     f_tower, src = tower_frequency_full_hz(result)
     for (label, fm), color in zip(marks.items(), ("tab:green", "tab:red", "tab:purple")):
@@ -173,13 +200,11 @@ def thrust_psd_figure(result: HybridTestResult, segment_full_s: float | None = N
 def tower_top_figure(result: HybridTestResult):
     """Fig. 11: tower-top fore-aft displacement of the test and the reference (full scale; model on the right)."""
     _check(result, ("TimeFull_[s]", "TTDspFA_[m]"))
-    t, test, ref = _common(result, "TTDspFA_[m]")
     fig, ax = _figure(size=(9.0, 4.5))
     a = ax[0, 0]
-    a.plot(t, ref, color=REF_COLOR, lw=1.0, label="reference simulation")
-    a.plot(t, test, color=TEST_COLOR, lw=1.0, label=f"test ({result.config.get('compensator')})")
+    _two_runs(a, result, "TTDspFA_[m]")
     a.set(xlabel="time [s] (full scale)", ylabel="tower-top displacement [m] (full scale)",
-          title="tower-top fore-aft displacement, test vs reference")
+          title="tower-top fore-aft displacement, test vs reference" + _status_note(result))
     lam = FROUDE_90.lam
     sec = a.secondary_yaxis("right", functions=(lambda x: x / lam * 1e3, lambda y: y * lam / 1e3))
     sec.set_ylabel("[mm] (model scale)")
@@ -187,19 +212,51 @@ def tower_top_figure(result: HybridTestResult):
     return fig
 
 
-def estimates_figure(record: RunRecord, title: str = "compensator estimates"):
-    """Figs. 12 / 15: every ``Comp.*`` channel of the test over model time (None when there are none)."""
+def estimate_panels(record: RunRecord, max_panels: int = 6) -> list[list[str]]:
+    """The ``Comp.*`` channels worth plotting, grouped into panels: all ``theta_*`` parameters together, then
+    each other continuous estimate alone (at most ``max_panels`` panels). Flags (only 0/1 values, or NaN) and
+    counters (``n_*``) are left out: they are in the time series and the rerun stream."""
     names = [k for k in record.channels if k.startswith("Comp.")]
-    if not names:
+    theta = [k for k in names if k[5:].startswith("theta")]
+    panels = [theta] if theta else []
+    for k in names:
+        if k in theta or k[5:].startswith("n_"):
+            continue
+        v = np.asarray(record[k], dtype=float)
+        v = v[np.isfinite(v)]
+        if v.size == 0 or np.all((v == 0.0) | (v == 1.0)):
+            continue
+        panels.append([k])
+    return panels[:max_panels]
+
+
+def estimates_figure(record: RunRecord, title: str = "compensator estimates", max_panels: int = 6):
+    """Figs. 12 / 15: the compensator's estimates over model time (None when it has none to plot)."""
+    panels = estimate_panels(record, max_panels)
+    if not panels:
         return None
-    fig, ax = _figure(len(names), 1, size=(9.0, 1.6 + 1.4 * len(names)), sharex=True)
+    fig, ax = _figure(len(panels), 1, size=(9.0, 1.6 + 1.5 * len(panels)), sharex=True)
     t = record["Time_[s]"]
-    for a, name in zip(ax[:, 0], names):
-        a.plot(t, record[name], lw=1.0, color=TEST_COLOR)
-        a.set_ylabel(name[5:] + " [-]")
+    for a, group in zip(ax[:, 0], panels):
+        for name in group:
+            a.plot(t, record[name], lw=1.0, label=name[5:], color=TEST_COLOR if len(group) == 1 else None)
+        if len(group) > 1:
+            a.legend(loc="best", fontsize=8, ncol=min(len(group), 5))
+            a.set_ylabel("parameters [-]")
+        else:
+            a.set_ylabel(_estimate_label(group[0][5:]))
     ax[-1, 0].set_xlabel("time [s] (model scale)")
     ax[0, 0].set_title(title)
     return fig
+
+
+def _estimate_label(name: str) -> str:
+    """Axis label with the unit the name says (``_s``: seconds, model scale; ``_steps``: exchanges)."""
+    if name.endswith("_s"):
+        return f"{name} [s] (model scale)"
+    if name.endswith("_steps"):
+        return f"{name} [exchanges]"
+    return f"{name} [-]"
 
 
 def write_run_figures(result: HybridTestResult, out_dir: str | Path, dpi: int = 110) -> dict[str, Path]:
