@@ -33,7 +33,8 @@ def test_modal_json_defaults(capsys):
     assert rep["com_z_m"] == pytest.approx(0.884, rel=0.01)
     assert rep["f1_fa_hz"] < rep["f2_fa_hz"]
     assert rep["f1_fa_attached_hz"] < rep["f1_fa_hz"]  # the rod's mass rides on the top
-    assert rep["loop_delay_2hz_ms"] == pytest.approx(22.0, abs=0.5)
+    assert rep["loop_delay_exchange_2hz_ms"] == pytest.approx(22.0, abs=0.5)  # paper Fig. 2: ~22 ms
+    assert rep["loop_delay_2hz_ms"] == pytest.approx(16.0, abs=0.1)  # 10 ms transport + 5.97 ms lag + mechanics
 
 
 def test_modal_json_options(capsys):

@@ -10,7 +10,7 @@ import pytest
 from rthm_mj.physical import PhysicalSubstructure
 from rthm_mj.tower import names
 from rthm_mj.tower.build import build_tower
-from rthm_mj.tower.loading import loop_delay, measure_loop_delay
+from rthm_mj.tower.loading import exchange_loop_delay, loop_delay, measure_loop_delay
 from rthm_mj.tower.modal import linearise
 from rthm_mj.tower.params import LoadingParams, TowerParams
 
@@ -29,7 +29,7 @@ def test_transport_delay_is_exactly_whole_steps():
         mujoco.mj_step(m, d)
         if i >= 1000:
             lags.append((i - round(d.actuator_force[motor] * 1e3)) % 1000)
-    assert set(lags) == {30}  # 15 ms / 0.5 ms
+    assert set(lags) == {round(LoadingParams().transport_delay_s / DT)}  # exactly the transport delay, 20 steps
 
 
 def test_load_cell_reads_the_link_force():
@@ -58,10 +58,10 @@ def test_load_cell_reads_the_link_force():
     assert worst <= 1e-9 * peak  # the massless load-cell body: the force sensor sees the link force exactly
 
 
-@pytest.mark.parametrize("lag, first_step", [(0.0, 1), (0.007, 2)])
+@pytest.mark.parametrize("lag, first_step", [(0.0, 1), (0.006, 2)])
 def test_command_step_starts_after_the_transport_delay(lag, first_step):
     """Step of 1 N at t = 0 commanded every physics step. Nothing reaches the load cell up to the transport
-    delay (15 ms = 30 steps); then it rises within the next steps: one step for the rod's inertia to turn the
+    delay (10 ms = 20 steps); then it rises within the next steps: one step for the rod's inertia to turn the
     force into link compression (semi-implicit Euler), plus one for the lag state when there is a lag."""
     tm = build_tower(TowerParams(), LoadingParams(force_lag_s=lag))
     p = PhysicalSubstructure(tm, DT)
@@ -124,14 +124,29 @@ def test_rod_slider_adds_no_stiffness():
     assert np.max(np.abs(np.delete(lin.M[dof], dof))) == 0.0
 
 
-def test_loop_delay_from_the_parameters_is_the_papers_22_ms():
+def test_loop_delay_from_the_parameters():
     tm = build_tower(TowerParams(), LoadingParams())
     ld = loop_delay(tm, 2.0)
     w = 4 * math.pi
-    assert ld.transport_s == 0.015
-    assert ld.lag_s == pytest.approx(math.atan(w * 0.007) / w, rel=1e-12)
+    assert ld.transport_s == 0.010
+    assert ld.lag_s == pytest.approx(math.atan(w * 0.006) / w, rel=1e-12)
     assert 0 < ld.mechanics_s < 2e-4  # the rod and link add a few hundredths of a millisecond
-    assert ld.total_s == pytest.approx(0.022, abs=0.0005)  # paper Fig. 2: "approximately 22 ms"
+    assert ld.total_s == pytest.approx(ld.transport_s + ld.lag_s + ld.mechanics_s, rel=1e-12)
+
+
+def test_exchange_clock_loop_delay_is_the_papers_22_ms():
+    """Sampled on the 0.01 s exchange clock with each command held over the exchange (what the hybrid loop and
+    `rthm identify` do), the default loading system shows the paper's ~22 ms (Fig. 2)."""
+    tm = build_tower(TowerParams(), LoadingParams())
+    computed = exchange_loop_delay(tm, 2.0, 0.01)
+    assert computed == pytest.approx(0.022, abs=0.0005)  # paper Fig. 2: "approximately 22 ms"
+    measured = measure_loop_delay(tm, dt_exchange=0.01).delay_s
+    # The aliasing sum neglects the physics step's distortion of the 160 Hz link mode: 0.3-0.4 ms observed
+    # across transport delays of 0-20 ms with the lag on; the issue asks for agreement within 1 ms.
+    assert measured == pytest.approx(computed, abs=0.001)
+    # the simple sum misses the aliasing of the staircase's harmonics by a few tenths of a millisecond
+    simple = loop_delay(tm, 2.0).total_s + 0.005
+    assert abs(simple - computed) < 0.0015
 
 
 @pytest.mark.parametrize("kw, extra", [(dict(force_lag_s=0.0), 0.0), ({}, 0.5 * DT)])

@@ -62,6 +62,6 @@ def test_loading_bad_fields(field, value):
 
 
 def test_delay_must_be_whole_physics_steps():
-    assert LoadingParams().delay_steps(0.0005) == 30
+    assert LoadingParams().delay_steps(0.0005) == 20  # 10 ms / 0.5 ms
     with pytest.raises(ConfigError, match="transport_delay_s"):
         LoadingParams(transport_delay_s=0.01525).delay_steps(0.0005)

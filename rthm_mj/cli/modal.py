@@ -31,7 +31,7 @@ def register(subparsers) -> None:
 def modal_report(segments: int, target_hz: float, damping: float) -> dict:
     """Everything ``rthm modal`` prints, as a dict (model scale, SI; full-scale frequency for reference)."""
     from rthm_mj.tower.build import build_tower
-    from rthm_mj.tower.loading import loop_delay
+    from rthm_mj.tower.loading import exchange_loop_delay, loop_delay
     from rthm_mj.tower.modal import free_decay, linearise, modal_analysis, tower_mass
     from rthm_mj.tower.params import LAMBDA, LoadingParams, TowerParams
 
@@ -67,6 +67,7 @@ def modal_report(segments: int, target_hz: float, damping: float) -> dict:
         "omega_max_dt": tu.omega_max_dt,
         "dt_physics_s": tower.dt_physics_s,
         "loop_delay_2hz_ms": 1e3 * delay.total_s,
+        "loop_delay_exchange_2hz_ms": 1e3 * exchange_loop_delay(attached, 2.0, 0.01),
         "loop_delay_transport_ms": 1e3 * delay.transport_s,
         "loop_delay_lag_ms": 1e3 * delay.lag_s,
         "loop_delay_mechanics_ms": 1e3 * delay.mechanics_s,
@@ -89,7 +90,8 @@ _TABLE = (
     ("tuned k / (EI/h)", "stiffness_factor", "", 4),
     ("hinge armature", "joint_armature_kgm2", "kg m^2", 3),
     ("omega_max * dt", "omega_max_dt", "", 3),
-    ("loop delay at 2 Hz", "loop_delay_2hz_ms", "ms", 2),
+    ("loop delay at 2 Hz, continuous", "loop_delay_2hz_ms", "ms", 2),
+    ("loop delay at 2 Hz, 0.01 s exchange", "loop_delay_exchange_2hz_ms", "ms", 2),
 )
 
 

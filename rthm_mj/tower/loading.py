@@ -40,8 +40,8 @@ def _require_attached(tm: TowerModel) -> None:
         raise RthmError("the loop delay needs the loading hardware: build the tower with LoadingParams")
 
 
-def mechanics_response(tm: TowerModel, freq_hz: float) -> complex:
-    """H_mech(i 2 pi f): link force (compression positive) per unit motor force, linearised about rest."""
+def _mechanics(tm: TowerModel):
+    """Linearised pieces of H_mech: (M, K, C, J_link, b_motor, k_link, c_link)."""
     _require_attached(tm)
     m = tm.model
     lin = linearise(m)
@@ -51,10 +51,18 @@ def mechanics_response(tm: TowerModel, freq_hz: float) -> complex:
     J = np.array(d.ten_J).reshape(m.ntendon, m.nv)[ten]  # length Jacobian dL/dq (dense, row per tendon)
     b = np.zeros(m.nv)
     b[m.joint(names.ROD_SLIDE).dofadr[0]] = m.actuator_gear[m.actuator(names.MOTOR).id, 0]
-    w = 2.0 * math.pi * freq_hz
+    return lin, J, b, float(m.tendon_stiffness[ten]), float(m.tendon_damping[ten])
+
+
+def _h_mech(parts, w: float) -> complex:
+    lin, J, b, k_l, c_l = parts
     q = np.linalg.solve(lin.K - w * w * lin.M + 1j * w * lin.C, b)
-    k_l, c_l = m.tendon_stiffness[ten], m.tendon_damping[ten]
     return complex(-(k_l + 1j * w * c_l) * (J @ q))
+
+
+def mechanics_response(tm: TowerModel, freq_hz: float) -> complex:
+    """H_mech(i 2 pi f): link force (compression positive) per unit motor force, linearised about rest."""
+    return _h_mech(_mechanics(tm), 2.0 * math.pi * freq_hz)
 
 
 def loop_delay(tm: TowerModel, freq_hz: float = 2.0) -> LoopDelay:
@@ -69,6 +77,39 @@ def loop_delay(tm: TowerModel, freq_hz: float = 2.0) -> LoopDelay:
     mech = -math.atan2(h.imag, h.real) / w
     gain = abs(h) / math.sqrt(1.0 + (w * ld.force_lag_s) ** 2)
     return LoopDelay(freq_hz, ld.transport_delay_s + lag + mech, ld.transport_delay_s, lag, mech, gain)
+
+
+def exchange_loop_delay(tm: TowerModel, freq_hz: float = 2.0, dt_exchange: float = 0.01,
+                        n_alias: int = 300) -> float:
+    """The loop delay (s) that a sine test sampled on the exchange clock sees, computed from the parameters.
+
+    The command c_m is held over [t_m, t_m + dt) (a zero-order hold) and the load cell is sampled at the exchange
+    instants t_k. The sampled system's frequency response is the aliasing sum (e.g. Franklin, Powell & Workman,
+    *Digital Control of Dynamic Systems*, Sec. 4.4)
+
+        G(e^{i w dt}) = (1/dt) sum_k H(i w_k) (1 - e^{-i w_k dt}) / (i w_k),   w_k = w + 2 pi k / dt,
+
+    with H(s) = e^{-s tau} / (1 + s T) * H_mech(s) * (1 - e^{-s h}) / (s h): the transport delay, the force-loop
+    lag, the rod/link/tower mechanics and the physics step h over which MuJoCo holds the lag's output. The delay
+    is -arg(G) / w. The aliased terms matter: the staircase's harmonics near the link mode (~160 Hz) fold back
+    onto the test frequency and move the delay by up to a millisecond against the simple sum
+    tau + atan(w T)/w + mechanics + dt/2.
+    """
+    if not (math.isfinite(freq_hz) and 0 < freq_hz < 0.5 / dt_exchange):
+        raise ValueError(f"freq_hz must be in (0, {0.5 / dt_exchange:g}) Hz, got {freq_hz}")
+    parts = _mechanics(tm)
+    ld = tm.loading
+    h = float(tm.model.opt.timestep)
+    w0 = 2.0 * math.pi * freq_hz
+    g = 0j
+    for k in range(-n_alias, n_alias + 1):
+        w = w0 + 2.0 * math.pi * k / dt_exchange
+        s = 1j * w
+        hold_p = (1.0 - np.exp(-s * h)) / (s * h)
+        H = np.exp(-s * ld.transport_delay_s) / (1.0 + s * ld.force_lag_s) * _h_mech(parts, w) * hold_p
+        g += H * (1.0 - np.exp(-s * dt_exchange)) / s
+    g /= dt_exchange
+    return float(-math.atan2(g.imag, g.real) / w0)
 
 
 @dataclass(frozen=True)

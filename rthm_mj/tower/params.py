@@ -187,11 +187,12 @@ class LoadingParams:
     horizontally (fore-aft, +x downwind) at hub height, a compliant link from the rod's load cell to the top
     block, and the force loop.
 
-    The force loop is a pure transport delay followed by a first-order lag; with the defaults a 2 Hz sine sees
-    transport_delay_s + atan(2 pi f T) / (2 pi f) + (rod, link and tower) = 15 + 6.98 + 0.06 = 22.05 ms, the
-    paper's measured loop delay (Section 3, Fig. 2). The exact number is computed by
-    ``rthm_mj.tower.loading.loop_delay`` and printed by ``rthm modal``. Sampled at a 0.01 s exchange (command
-    held over each exchange) a sine test measures more, 25.7 ms (``benchmarks/bench_tower.py``).
+    The force loop is a pure transport delay followed by a first-order lag. The hybrid loop commands it once per
+    exchange (0.01 s), holding each command over the exchange, so the paper's Fig. 2 test (a 0.4 N, 2 Hz sine,
+    both records on the exchange clock: about 22 ms) sees the continuous delay transport_delay_s +
+    atan(2 pi f T) / (2 pi f) + (rod, link and tower) = 10 + 5.97 + 0.06 = 16.0 ms plus the hold and its aliasing:
+    22.07 ms computed from the parameters (``rthm_mj.tower.loading.exchange_loop_delay``), 21.7 ms measured by the
+    simulated sine test (``rthm identify``). ``rthm modal`` prints both parts.
     The link's resonance with the rod, sqrt(k / m) = 1000 rad/s (159 Hz), lies far above the 2 Hz to 12 Hz band
     of the test and keeps omega dt = 0.5 at the default 0.5 ms physics step."""
 
@@ -200,8 +201,8 @@ class LoadingParams:
     link_length_m: float = 0.04  # free length of the link between load cell and block surface
     link_stiffness_N_per_m: float = 5.0e4  # axial stiffness of the compliant link
     link_damping_Ns_per_m: float = 5.0  # axial damping of the link (zeta ~ 0.05 with the rod mass)
-    transport_delay_s: float = 0.015  # pure transport delay (a whole number of physics steps)
-    force_lag_s: float = 0.007  # time constant of the first-order force-loop lag (0 = none)
+    transport_delay_s: float = 0.010  # pure transport delay (a whole number of physics steps)
+    force_lag_s: float = 0.006  # time constant of the first-order force-loop lag (0 = none)
     force_limit_N: float = 10.0  # the actuator's force capability: commands beyond it are saturated
 
     def __post_init__(self):
