@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-MODES = ("spawn", "save", "connect", "serve")
+from viz.cli_args import RERUN_MODES as MODES, add_rerun_argument  # noqa: F401  (re-exported)
 APP_ID = "rthm-mj"
 RUNS = ("test", "reference")
 
@@ -257,14 +257,6 @@ def make_sink(mode: str, target: str | None = None, *, recording_id: str | None 
     sink = RerunSink(rec, magnify=magnify, body_every=body_every)
     sink.mode = mode
     return sink
-
-
-def add_rerun_argument(parser) -> None:
-    """Add ``--rerun MODE [TARGET]`` to an argparse parser (for ``rthm run`` and ``rthm study``)."""
-    parser.add_argument(
-        "--rerun", nargs="+", metavar=("MODE", "TARGET"), default=None,
-        help="stream the run to rerun while it runs: spawn | save FILE.rrd | connect [URL] | serve",
-    )
 
 
 def sink_from_args(values: list[str] | None, **kw) -> RerunSink | None:
