@@ -33,6 +33,7 @@ def test_ec_metrics_closed_form():
     m = ec_metrics(applied, expected, 0)
     assert m["max_abs_ec_error_percent"] == pytest.approx(1.0, rel=1e-6)
     assert m["rms_ec_error_percent"] == pytest.approx(1 / np.sqrt(2), rel=1e-6)
+    assert m["p99_9_abs_ec_error_percent"] == pytest.approx(1.0, abs=1e-3)   # sin within 1e-3 of its peak > 0.1 % of the time
 
 
 def test_synthetic_thrust_is_labelled_deterministic_and_scaled():

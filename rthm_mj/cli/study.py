@@ -87,17 +87,18 @@ def run_compensators(args: argparse.Namespace) -> int:
     print(f"noise: load cell {s['noise_measured_N']:g} N, desired force {s['noise_desired_N']:g} N (std, full scale); "
           f"metrics after {s['warmup_s']:g} s; seed {s['seed']}")
     paper = report["paper_max_abs_ec_error_percent"]
-    print(f"{'algorithm':<16}{'max |Ec-1| %':>14}{'RMS %':>10}{'paper max %':>13}{'noise gain':>12}")
+    print(f"{'algorithm':<16}{'max |Ec-1| %':>14}{'RMS %':>10}{'99.9% %':>10}{'paper max %':>13}{'noise gain':>12}")
     for name, m in report["algorithms"].items():
         pv = paper.get(name, paper.get("all"))
         pv = "" if pv is None or name in ("none", "atsc", "adaptive-paper") else f"~{pv:g}"
         if m["diverged"]:
-            mx, rms = f"diverged at {m['diverged_at_s']:.2f} s", ""
-            print(f"{name:<16}{mx:>24}{pv:>13}")
+            mx = f"diverged at {m['diverged_at_s']:.2f} s"
+            print(f"{name:<16}{mx:>34}{pv:>13}")
             continue
         ng = m.get("noise_gain")
         ng = "" if ng is None else f"{ng:.3g}"
-        print(f"{name:<16}{m['max_abs_ec_error_percent']:>14.3f}{m['rms_ec_error_percent']:>10.3f}{pv:>13}{ng:>12}")
+        print(f"{name:<16}{m['max_abs_ec_error_percent']:>14.3f}{m['rms_ec_error_percent']:>10.3f}"
+              f"{m['p99_9_abs_ec_error_percent']:>10.3f}{pv:>13}{ng:>12}")
     for f in report.get("files", []):
         print(f"wrote {f}")
     return 0

@@ -198,7 +198,9 @@ def ec_metrics(applied: np.ndarray, expected: np.ndarray, skip: int) -> dict[str
     """max |Ec - 1| and RMS(Ec - 1) in percent, Ec = F_a / F_e (eq. 18), from sample ``skip`` on."""
     ec = applied[skip:] / expected[skip:] - 1.0
     return {"max_abs_ec_error_percent": float(100.0 * np.max(np.abs(ec))),
-            "rms_ec_error_percent": float(100.0 * np.sqrt(np.mean(ec * ec)))}
+            "rms_ec_error_percent": float(100.0 * np.sqrt(np.mean(ec * ec))),
+            # robust companion of the maximum: a few isolated steps of the thrust can set the max alone
+            "p99_9_abs_ec_error_percent": float(100.0 * np.quantile(np.abs(ec), 0.999))}
 
 
 @dataclass
@@ -233,6 +235,7 @@ def run_study(s: StudySettings) -> StudyResult:
         entry = {"diverged": r["diverged_at"] is not None}
         if entry["diverged"]:
             entry.update({"max_abs_ec_error_percent": None, "rms_ec_error_percent": None,
+                          "p99_9_abs_ec_error_percent": None,
                           "diverged_at_s": r["diverged_at"] * s.dt_s})
         else:
             entry.update(ec_metrics(r["applied"], clean, skip))
