@@ -132,6 +132,9 @@ class AdaptiveCompensator(Compensator):
         self._future_rows = self._E[[d + 1 - l for l in range(1, self._n_future + 1)]]
         self._fir = np.empty(r + 1)
         self._fallback = lagrange_extrapolation_coefficients(r, self.eta)   # Sec. 2.1 over the full eta
+        from scipy.signal import lfilter   # imported here, not on the first logged step of a real-time loop
+
+        self._lfilter = lfilter
         self._theta0, self._P0, self._start_info = self._start(identification)
         self._rls = RecursiveLeastSquares(n, self.forgetting, theta0=self._theta0, P0=self._P0)
         self._C = np.empty(self.p + d + 1)   # c_i, c_{i-1}, ...   (commands sent)
@@ -186,6 +189,7 @@ class AdaptiveCompensator(Compensator):
         self._rls.trace_max = self.trace_factor * max(1.0, (1.0 - self.forgetting) * L) * float(np.trace(P0))
 
     def _reset(self) -> None:
+        self._ng, self._ng_at = math.nan, None
         self._n_seen = 0
         self._n_valid_m = 0          # consecutive good measurements (a NaN blocks rows that contain it)
         self._n_unstable = 0
@@ -297,20 +301,24 @@ class AdaptiveCompensator(Compensator):
         })
         return out
 
-    def _noise_gain(self, n_impulse: int = 512) -> float:
+    def _noise_gain(self, n_impulse: int = 512, refresh: int = 50) -> float:
         """2-norm of the impulse response from white noise on the desired force to the command,
-        with the current parameters (FIR part of (A2) through 1/C(z)); inf if C(z) is unstable."""
+        with the current parameters (FIR part of (A2) through 1/C(z)); inf if C(z) is unstable.
+        Cached and refreshed every ``refresh`` exchanges (the hybrid loop logs estimates every step)."""
+        if self._ng_at is not None and self._n_calls - self._ng_at < refresh:
+            return self._ng
         th = self._rls.theta
         p, nf = self.p, self._n_future
-        fir = th[p:p + nf] @ self._future_rows
         if not schur_stable([-th[j] for j in range(p)], 1.0):
-            return math.inf
-        h = np.zeros(n_impulse)
-        h[:fir.size] = fir
-        for k in range(n_impulse):                 # h_k += sum_j th_c^j h_{k-j}
-            for j in range(1, min(p, k) + 1):
-                h[k] += th[j - 1] * h[k - j]
-        return noise_gain(h)
+            ng = math.inf
+        else:
+            fir = th[p:p + nf] @ self._future_rows
+            x = np.zeros(n_impulse)
+            x[0] = 1.0
+            h = self._lfilter(fir, np.concatenate(([1.0], -th[:p])), x)
+            ng = noise_gain(h)
+        self._ng, self._ng_at = ng, self._n_calls
+        return ng
 
 
 class PaperAdaptiveCompensator(AdaptiveCompensator):

@@ -132,7 +132,8 @@ class ATSCCompensator(Compensator):
             s = np.sqrt(np.diag(self._G))
             if np.all(s > 0.0):
                 Gs = self._G / np.outer(s, s)
-                if np.linalg.cond(Gs) < self.cond_max:
+                w = np.linalg.eigvalsh(Gs)            # symmetric 3x3: cheaper than an SVD-based cond()
+                if w[0] > 0.0 and w[-1] / w[0] < self.cond_max:
                     sol = np.linalg.solve(Gs, self._h / s) / s
                     lo, hi = self.bounds[:, 0], self.bounds[:, 1]
                     self._clipped = bool(np.any(sol < lo) or np.any(sol > hi))
