@@ -2,10 +2,18 @@
 
 Each repeat runs the same virtual test (test + reference, the wind field made once beforehand) twice: without a
 sink and with the rerun sink saving a headless .rrd (``viz.rerun_sink.make_sink("save", ...)``); the order of the
-two alternates between repeats so that warm-up favours neither. Prints one JSON object: the wall times of each
-repeat, their medians and the overhead (median with sink / median without - 1), plus the recording's size.
+two alternates between repeats so that warm-up favours neither. Three measures, because a shared machine makes
+wall times noisy:
 
-    python benchmarks/bench_rerun_overhead.py [--lc 2] [--duration 380] [--repeats 3] [--compensator adaptive]
+* wall time of the run (``time.perf_counter``), median over repeats, with and without the sink;
+* CPU time of the process (``time.process_time``: all threads, so it includes rerun's encoder/writer threads);
+* time spent inside ``sink.chunk`` (the loop waits for it), as a fraction of the streamed run's wall time.
+
+Overheads are given from the medians (as asked) and from the minima (the least-disturbed repeats).
+
+Prints one JSON object with all repeats, medians and the overheads in percent.
+
+    python benchmarks/bench_rerun_overhead.py [--lc 2] [--duration 380] [--repeats 5] [--compensator none]
 """
 
 from __future__ import annotations
@@ -19,12 +27,25 @@ import time
 from pathlib import Path
 
 
+class _TimedSink:
+    """Forwards to the rerun sink and adds up the time spent in it."""
+
+    def __init__(self, sink):
+        self.sink, self.seconds, self.calls = sink, 0.0, 0
+
+    def chunk(self, run, record, start, stop):
+        t0 = time.perf_counter()
+        self.sink.chunk(run, record, start, stop)
+        self.seconds += time.perf_counter() - t0
+        self.calls += 1
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--lc", type=int, default=2)
     p.add_argument("--duration", type=float, default=380.0, help="full-scale seconds (380: a whole load case)")
-    p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--compensator", default="adaptive")
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--compensator", default="none")
     args = p.parse_args(argv)
     os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 
@@ -34,31 +55,40 @@ def main(argv=None) -> int:
 
     cfg = load_case(args.lc, duration_full_s=args.duration, compensator=args.compensator)
     wind = make_wind(cfg)
-    plain, streamed, sizes, sends = [], [], [], []
+    runs = {False: {"wall": [], "cpu": []}, True: {"wall": [], "cpu": [], "in_sink": [], "in_sink_pct": []}}
+    size = rows = calls = 0
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.repeats):
             for with_sink in ((False, True) if k % 2 == 0 else (True, False)):
-                sink = make_sink("save", str(Path(tmp) / f"r{k}.rrd")) if with_sink else None
-                t0 = time.perf_counter()
+                sink = _TimedSink(make_sink("save", str(Path(tmp) / f"r{k}.rrd"))) if with_sink else None
+                w0, c0 = time.perf_counter(), time.process_time()
                 res = run_test(cfg, wind=wind, sink=sink)
                 if sink is not None:
-                    sink.close()  # the flush is part of the streaming cost
-                wall = time.perf_counter() - t0
+                    sink.sink.close()  # the flush is part of the streaming cost
+                wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+                r = runs[with_sink]
+                r["wall"].append(wall)
+                r["cpu"].append(cpu)
                 if sink is not None:
-                    sink.rec.disconnect()
-                    sizes.append((Path(tmp) / f"r{k}.rrd").stat().st_size)
-                    sends.append(sum(sink.rows_sent.values()))
-                    streamed.append(wall)
-                else:
-                    plain.append(wall)
-    med_plain, med_stream = statistics.median(plain), statistics.median(streamed)
+                    sink.sink.rec.disconnect()
+                    r["in_sink"].append(sink.seconds)
+                    r["in_sink_pct"].append(sink.seconds / wall * 100.0)
+                    size = (Path(tmp) / f"r{k}.rrd").stat().st_size
+                    rows, calls = sum(sink.sink.rows_sent.values()), sink.calls
+    med = {s: {k: statistics.median(v) for k, v in r.items()} for s, r in runs.items()}
     out = {
         "load_case": cfg.name, "compensator": cfg.compensator, "duration_full_s": cfg.duration_full_s,
         "status": res.status, "exchanges_per_run": res.test.n, "repeats": args.repeats,
-        "wall_no_sink_s": plain, "wall_rerun_save_s": streamed,
-        "median_no_sink_s": med_plain, "median_rerun_save_s": med_stream,
-        "overhead_percent": (med_stream / med_plain - 1.0) * 100.0,
-        "rows_streamed": sends[0] if sends else 0, "rrd_bytes": sizes[0] if sizes else 0,
+        "no_sink": runs[False], "rerun_save": runs[True],
+        "median_wall_no_sink_s": med[False]["wall"], "median_wall_rerun_save_s": med[True]["wall"],
+        "wall_overhead_percent": (med[True]["wall"] / med[False]["wall"] - 1.0) * 100.0,
+        "cpu_overhead_percent": (med[True]["cpu"] / med[False]["cpu"] - 1.0) * 100.0,
+        # the least-disturbed repeat of each kind (the usual estimator on a shared machine)
+        "min_wall_overhead_percent": (min(runs[True]["wall"]) / min(runs[False]["wall"]) - 1.0) * 100.0,
+        "min_cpu_overhead_percent": (min(runs[True]["cpu"]) / min(runs[False]["cpu"]) - 1.0) * 100.0,
+        "median_time_in_sink_s": med[True]["in_sink"],
+        "median_time_in_sink_percent_of_wall": med[True]["in_sink_pct"],
+        "rows_streamed": rows, "chunk_calls": calls, "rrd_bytes": size,
     }
     print(json.dumps(out, indent=2))
     return 0
