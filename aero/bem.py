@@ -33,6 +33,12 @@ _MAXIT = 100
 # benchmarks/bench_aero_step.py: 8.1 (steady shear) / 8.4 (Kaimal 10 %) residual evaluations per step, against
 # 8.5 / 8.9 for a single 2 deg bracket. Where none holds a sign change, Ning's full bracket search runs.
 _WARM_HALF_WIDTHS = (0.02, 0.1)
+# warm secant (the time-stepping fast path): at most this many residual evaluations after the one at the previous
+# step's root before the step falls back to the bracketed solve. Measured with benchmarks/bench_aero_step.py: the
+# secant needs 2-4 (Kaimal 10 %: ~3.3 per step including the verifying one); 8 only bounds a pathological step.
+_SECANT_MAXIT = 8
+_FD_STEP = 1e-6        # rad: second secant point when no slope from the previous step is known
+_BUHL_K = 2.0 / 3.0    # k above which Buhl's high-induction correction applies (a > 0.4)
 
 
 class BemConvergenceError(RuntimeError):
@@ -149,10 +155,14 @@ class RotorBEM:
         self._w_torque = (np.ones((self.n_sets, nb, 1)) * (w * cb * t.r_m * cb)).ravel()
         self.phi = None  # last solved inflow angles (warm start)
         self.n_residual_evals = 0
+        self.n_secant_fallbacks = 0   # warm secant solves that were handed to the bracketed solve
+        self._slope = None            # d(residual)/d(phi) at the last secant root (live elements)
+        self._fast = _FastKernel(self, t) if (self.table.uniform and not t.ai_drag and not t.ti_drag) else None
 
     def reset_warm_start(self) -> None:
         """Forget the previous solves (the next solve searches Ning's brackets from scratch)."""
         self.phi = None
+        self._slope = None
 
     # ----------------------------------------------------------------- geometry
     def blade_azimuths(self, rotor_azimuth_rad: float | np.ndarray) -> np.ndarray:
@@ -218,6 +228,75 @@ class RotorBEM:
     def solve_phi(self, vx, vy, theta, warm: bool = True) -> np.ndarray:
         """Inflow angle of every element (rad). Elements with vx <= 0 or vy <= 0 get atan2(vx, vy).
 
+        Warm (``warm`` and a previous solve): a safeguarded secant from the previous roots (``_secant``); where it
+        does not apply or does not converge verifiably, the bracketed solve (``_solve_bracketed``) runs.
+        """
+        theta = np.asarray(theta, dtype=float)
+        if warm:
+            p = self._secant(vx, vy, theta)
+            if p is not None:
+                phi = np.arctan2(vx, vy)
+                phi[self._fast.live] = p
+                self.phi = phi
+                return phi
+        return self._solve_bracketed(vx, vy, theta, warm)
+
+    def _secant(self, vx, vy, theta):
+        """Warm secant on the live elements; returns their roots, or None where the fast path does not apply or
+        does not converge in _SECANT_MAXIT evaluations (the caller then runs the bracketed solve).
+
+        Applies when every live element has windmill inflow (vx, vy > 0) and its previous root in one of Ning's
+        momentum intervals (eps, pi/2] or (pi/2, pi - eps); iterates stay clamped to that interval. Starts at the
+        previous root, first step Newton with the previous step's slope, then secant steps. An element is accepted
+        where its residual at the current point is <= |slope| _XTOL + _FTOL (slope: the latest secant slope),
+        i.e. the Newton correction left is within the bracketed solve's 1e-10 rad; accepted elements stay frozen.
+        The last evaluation is at the accepted roots, so ``_FastKernel.loads`` reuses it.
+        """
+        fk = self._fast
+        if fk is None or self.phi is None or self.phi.shape != (self._r.size,):
+            return None
+        pa = fk.prepare(vx, vy, theta, self.phi)
+        if pa is None:
+            return None
+        lo, hi = fk.lo, fk.hi
+        fa = fk.residual(pa, fk.f0)
+        slope = self._slope
+        if slope is not None:
+            tol = np.abs(slope) * _XTOL + _FTOL
+            if np.all(np.abs(fa) <= tol):
+                return pa
+            pb = pa - fa / slope
+            slope = slope.copy()
+        else:
+            pb = pa + _FD_STEP
+            slope = np.zeros(pa.size)
+        np.minimum(np.maximum(pb, lo, out=pb), hi, out=pb)
+        fb_buf = fk.f1
+        step = np.empty(pa.size)
+        for _ in range(_SECANT_MAXIT):
+            fb = fk.residual(pb, fb_buf)
+            dp = pb - pa
+            moved = dp != 0.0
+            np.divide(fb - fa, dp, out=slope, where=moved)
+            tol = np.abs(slope)
+            tol *= _XTOL
+            tol += _FTOL
+            conv = np.abs(fb) <= tol
+            if conv.all():
+                self._slope = slope
+                return pb
+            step.fill(0.0)
+            np.divide(fb, slope, out=step, where=~conv & (slope != 0.0))
+            pa, pb = pb, pa
+            fa, fb_buf = fb, fa
+            np.subtract(pa, step, out=pb)
+            np.minimum(np.maximum(pb, lo, out=pb), hi, out=pb)
+        self.n_secant_fallbacks += 1
+        return None
+
+    def _solve_bracketed(self, vx, vy, theta, warm: bool = True) -> np.ndarray:
+        """Inflow angle of every element (rad) by the bracketed solve.
+
         Vectorised Illinois (modified regula falsi) inside brackets that hold a sign change; warm-started from the
         previous solve where a +-1.1 deg (else +-5.7 deg) bracket still holds one, otherwise Ning's bracket search.
         """
@@ -264,6 +343,7 @@ class RotorBEM:
             if not found.all():
                 self._no_bracket(vxa[~found], vya[~found], tha[~found])
         root = self._illinois(lo, hi, flo, fhi, vxa, vya, tha, c)
+        self._slope = None
         if idx is None:
             phi = root
         else:
@@ -308,7 +388,11 @@ class RotorBEM:
         """Solve and integrate. Returns (thrust N along the shaft, torque N m, normal and tangential force per
         unit length at each element (N/m), phi) for the whole set (thrust and torque summed over all sets)."""
         theta = self._twist + pitch_rad
-        phi = self.solve_phi(vx, vy, theta, warm=warm)
+        if warm:
+            p = self._secant(vx, vy, theta)
+            if p is not None:
+                return self._fast.loads(vx, vy, p)
+        phi = self._solve_bracketed(vx, vy, theta, warm=warm)
         cl, cd = self.table.lookup(phi - theta, self._offsets)
         active = self._live & (vx > 0.0) & (vy > 0.0)
         # inactive elements (no induction) get dummy positive velocities here; their a, a' are zeroed below
@@ -324,6 +408,171 @@ class RotorBEM:
         thrust = float(fn @ self._w_thrust)
         torque = float(ft @ self._w_torque)
         return thrust, torque, fn, ft, phi
+
+
+class _FastKernel:
+    """The residual of ``inflow_residual`` for the live elements of one ``RotorBEM`` in the case the time loop
+    needs (phi in (0, pi), no drag in the induction), on preallocated arrays and the uniform polar table.
+
+    Same formula, rearranged to save operations: with g = sigma' cl / (4 F) (= k' cos phi),
+    k = g cos phi / sin^2 phi, and in the momentum region sin phi / (1 - a) = sin phi (1 + k), so
+    residual = sin phi (1 + k) - (cos phi - g) Vx / Vy (tan_ind; without it g drops from the second term);
+    Buhl's correction replaces 1 - a where k > 2/3.
+    """
+
+    def __init__(self, rotor: RotorBEM, t):
+        live = np.nonzero(rotor._live)[0]
+        self.live = live
+        n = live.size
+        self.rotor = rotor
+        tab = rotor.table
+        self.table = tab.table
+        self.inv_step = tab.inv_step
+        self.n_cells = float(tab.n_cells)
+        self.off = rotor._offsets[live].astype(np.intp)
+        rows = []
+        if t.tip_loss:
+            rows.append(-rotor._tip_c[live])
+        if t.hub_loss:
+            rows.append(-rotor._hub_c[live])
+        self.neg_c = np.array(rows).reshape(len(rows), n)
+        kf = (2.0 / np.pi) ** len(rows)          # F = (2/pi)^n_loss * prod acos(exp(-c / sin phi))
+        self.sig4 = rotor._sigma_p[live] / (4.0 * kf)
+        self.kf = kf
+        self.tan_ind = bool(t.tan_ind)
+        self.chord = rotor._chord[live]
+        self.w_thrust = rotor._w_thrust[live]
+        self.w_torque = rotor._w_torque[live]
+        self.rho = t.air_density_kg_m3
+        e = lambda: np.empty(n)
+        self.s, self.c, self.inv_s, self.fp, self.fs, self.x, self.cl, self.k, self.t = (e() for _ in range(9))
+        self.f0, self.f1 = e(), e()
+        self.e2 = np.empty((len(rows), n))
+        self.j = np.empty(n, dtype=np.intp)
+        self.g = np.empty((n, 4))
+        self.high = np.empty(n, dtype=bool)
+        self.buhl = None
+
+    def prepare(self, vx, vy, theta, phi_prev):
+        """Per-step constants; returns the start point (a copy of the previous roots), or None if not applicable."""
+        lv = self.live
+        vxl, vyl = vx[lv], vy[lv]
+        if not (vxl.min() > 0.0 and vyl.min() > 0.0):
+            return None
+        p0 = phi_prev[lv]
+        if not (p0.min() > 0.0 and p0.max() < np.pi):
+            return None
+        self.vx, self.vy = vxl, vyl
+        self.inv_lambda = vxl / vyl
+        self.xb = (np.pi - theta[lv]) * self.inv_step       # (alpha + pi) / step = phi / step + xb
+        upper = p0 > 0.5 * np.pi
+        if upper.any():
+            self.lo = np.where(upper, 0.5 * np.pi, _EPS)
+            self.hi = np.where(upper, np.pi - _EPS, 0.5 * np.pi)
+        else:
+            self.lo, self.hi = _EPS, 0.5 * np.pi
+        return p0
+
+    def residual(self, p, out):
+        self.rotor.n_residual_evals += 1
+        s = np.sin(p, out=self.s)
+        c = np.cos(p, out=self.c)
+        inv_s = np.divide(1.0, s, out=self.inv_s)
+        if self.neg_c.shape[0]:
+            e2 = np.multiply(self.neg_c, inv_s, out=self.e2)
+            np.exp(e2, out=e2)
+            np.arccos(e2, out=e2)
+            fp = e2[0] if e2.shape[0] == 1 else np.multiply(e2[0], e2[1], out=self.fp)
+            fs = np.divide(self.sig4, fp, out=self.fs)
+        else:
+            fp = None
+            fs = self.sig4
+        # polar lookup on the uniform lattice: x = (alpha + pi) / step wrapped to [0, n_cells), cell j, weight x - j
+        x = np.multiply(p, self.inv_step, out=self.x)
+        np.add(x, self.xb, out=x)
+        np.mod(x, self.n_cells, out=x)
+        j = self.j
+        np.copyto(j, x, casting="unsafe")          # truncation = floor for x >= 0
+        np.subtract(x, j, out=x)
+        np.add(j, self.off, out=j)
+        g = np.take(self.table, j, axis=0, out=self.g)
+        cl = np.multiply(g[:, 1], x, out=self.cl)
+        np.add(cl, g[:, 0], out=cl)
+        gg = np.multiply(fs, cl, out=self.fs)        # g = sigma' cl / (4 F)
+        k = np.multiply(gg, c, out=self.k)
+        np.multiply(k, inv_s, out=k)
+        np.multiply(k, inv_s, out=k)                 # k = sigma' cl cos(phi) / (4 F sin^2 phi) (no drag in cn)
+        r = np.add(k, 1.0, out=out)
+        np.multiply(r, s, out=r)                     # sin(phi) / (1 - a) with a = k / (1 + k)
+        high = np.greater(k, _BUHL_K, out=self.high)
+        self.buhl = None
+        if high.any():
+            idx = np.flatnonzero(high)
+            f_loss = self.kf * fp[idx] if fp is not None else np.ones(idx.size)
+            a_b = _buhl_fast(k[idx], f_loss)
+            r[idx] = s[idx] / (1.0 - a_b)
+            self.buhl = (idx, a_b)
+        if self.tan_ind:
+            rhs = np.subtract(c, gg, out=self.t)     # cos(phi) - k' cos(phi)
+            np.multiply(rhs, self.inv_lambda, out=rhs)
+        else:
+            rhs = np.multiply(c, self.inv_lambda, out=self.t)
+        np.subtract(r, rhs, out=r)
+        return r
+
+    def loads(self, vx, vy, p):
+        """Loads after ``residual`` was evaluated at the roots ``p`` (its work arrays hold that evaluation)."""
+        rotor = self.rotor
+        x = self.x                                   # the cell weights of the last lookup
+        g = self.g
+        cl = self.cl
+        cd = g[:, 2] + x * g[:, 3]
+        one_m_a = 1.0 / (1.0 + self.k)
+        if self.buhl is not None:
+            idx, a_b = self.buhl
+            one_m_a[idx] = 1.0 - a_b
+        s, c = self.s, self.c
+        one_p_ap = 1.0 / (1.0 - self.fs / c) if self.tan_ind else 1.0   # a' = k' / (1 - k'), k' = g / cos(phi)
+        w2 = (self.vx * one_m_a) ** 2 + (self.vy * one_p_ap) ** 2
+        q = (0.5 * self.rho) * w2 * self.chord
+        fn_l = q * (cl * c + cd * s)
+        ft_l = q * (cl * s - cd * c)
+        n = rotor._r.size
+        fn = np.zeros(n)
+        ft = np.zeros(n)
+        fn[self.live] = fn_l
+        ft[self.live] = ft_l
+        phi = np.arctan2(vx, vy)
+        phi[self.live] = p
+        rotor.phi = phi
+        return float(fn_l @ self.w_thrust), float(ft_l @ self.w_torque), fn, ft, phi
+
+
+def _buhl_fast(k, f_loss):
+    """``_buhl`` with fewer operations where no element is at the removable singularity g3 = 0."""
+    fk2 = 2.0 * f_loss * k
+    g3 = fk2 - (25.0 / 9.0 - 2.0 * f_loss)
+    if np.abs(g3).min() < 1e-6:
+        return _buhl(k, f_loss)
+    g2 = fk2 - f_loss * (4.0 / 3.0 - f_loss)
+    np.maximum(g2, 0.0, out=g2)
+    np.sqrt(g2, out=g2)
+    fk2 -= 10.0 / 9.0
+    fk2 += f_loss
+    fk2 -= g2
+    fk2 /= g3
+    return fk2
+
+
+def _buhl(k, f_loss):
+    """Axial induction with Buhl's high-induction correction (as in ``inflow_residual``) for k > 2/3."""
+    fk2 = 2.0 * f_loss * k
+    g1 = fk2 - (10.0 / 9.0 - f_loss)
+    g2 = np.maximum(fk2 - f_loss * (4.0 / 3.0 - f_loss), 0.0)
+    g3 = fk2 - (25.0 / 9.0 - 2.0 * f_loss)
+    small = np.abs(g3) < 1e-6
+    sq = np.sqrt(g2)
+    return np.where(small, 1.0 - 0.5 / np.maximum(sq, 1e-300), (g1 - sq) / np.where(small, 1.0, g3))
 
 
 def rotor_loads(turbine, wind_mps: float, rpm: float, pitch_deg: float, *, shear_exponent: float = 0.0,
