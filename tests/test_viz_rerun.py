@@ -192,7 +192,8 @@ def test_run_loop_streams_chunks_during_the_run(tmp_path):
 @pytest.mark.parametrize(
     "mode, target, match",
     [("show", None, "spawn, save, connect, serve"), ("save", None, "needs a file name"),
-     ("save", "x.txt", r"\.rrd"), ("spawn", "x", "takes no argument")],
+     ("save", "x.txt", r"\.rrd"), ("spawn", "x", "takes no argument"),
+     ("connect", "http://nowhere", r"--rerun connect: .*rerun\+http://")],
 )
 def test_bad_rerun_modes_are_refused(mode, target, match):
     with pytest.raises(ValueError, match=match):

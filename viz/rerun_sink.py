@@ -249,7 +249,10 @@ def make_sink(mode: str, target: str | None = None, *, recording_id: str | None 
     elif mode == "spawn":
         rec.spawn(default_blueprint=bp)
     elif mode == "connect":
-        rec.connect_grpc(target, default_blueprint=bp)
+        try:
+            rec.connect_grpc(target, default_blueprint=bp)
+        except RuntimeError as exc:  # e.g. a malformed URL; rerun's message names the accepted schemes
+            raise ValueError(f"--rerun connect: {exc}") from None
     else:
         url = rec.serve_grpc(default_blueprint=bp)
         rr.serve_web_viewer(connect_to=url, open_browser=False)
