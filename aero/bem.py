@@ -34,10 +34,12 @@ _MAXIT = 100
 # 8.5 / 8.9 for a single 2 deg bracket. Where none holds a sign change, Ning's full bracket search runs.
 _WARM_HALF_WIDTHS = (0.02, 0.1)
 # warm secant (the time-stepping fast path): at most this many residual evaluations after the one at the previous
-# step's root before the step falls back to the bracketed solve. Measured with benchmarks/bench_aero_step.py: the
-# secant needs 2-4 (Kaimal 10 %: ~3.3 per step including the verifying one); 8 only bounds a pathological step.
-_SECANT_MAXIT = 8
+# step's root before the step falls back to the bracketed solve. Measured (benchmarks/bench_aero_step.py, 11.4 m/s):
+# ~3.9 per step besides that one in a 10 % Kaimal field; the tip node (r = 62.9999 m, F ~ 0.004, a residual far from
+# linear) can need ~9 after a large change of state (tests/test_aero_speed_equivalence.py, 15 m/s); 12 bounds it.
+_SECANT_MAXIT = 12
 _FD_STEP = 1e-6        # rad: second secant point when no slope from the previous step is known
+_SLOPE_STEP = 1e-7     # rad: forward difference for the residual slope after a bracketed solve
 _BUHL_K = 2.0 / 3.0    # k above which Buhl's high-induction correction applies (a > 0.4)
 
 
@@ -247,7 +249,9 @@ class RotorBEM:
 
         Applies when every live element has windmill inflow (vx, vy > 0) and its previous root in one of Ning's
         momentum intervals (eps, pi/2] or (pi/2, pi - eps); iterates stay clamped to that interval. Starts at the
-        previous root, first step Newton with the previous step's slope, then secant steps. An element is accepted
+        previous root, first step Newton with the previous step's slope, then secant steps, safeguarded as Dekker's
+        method (once a sign change brackets the root, a secant point outside the bracket is replaced by the
+        bracket's midpoint, as it is after a step that did not halve the residual). An element is accepted
         where its residual at the current point is <= |slope| _XTOL + _FTOL (slope: the latest secant slope),
         i.e. the Newton correction left is within the bracketed solve's 1e-10 rad; accepted elements stay frozen.
         The last evaluation is at the accepted roots, so ``_FastKernel.loads`` reuses it.
@@ -273,6 +277,8 @@ class RotorBEM:
         np.minimum(np.maximum(pb, lo, out=pb), hi, out=pb)
         fb_buf = fk.f1
         step = np.empty(pa.size)
+        contra = np.empty(pa.size)             # Dekker's contrapoint: residual of opposite sign to the iterate
+        known = np.zeros(pa.size, dtype=bool)
         for _ in range(_SECANT_MAXIT):
             fb = fk.residual(pb, fb_buf)
             dp = pb - pa
@@ -285,12 +291,25 @@ class RotorBEM:
             if conv.all():
                 self._slope = slope
                 return pb
+            # a sign change between the last two iterates brackets the root (else the old contrapoint still does)
+            cross = fa * fb < 0.0
+            np.copyto(contra, pa, where=cross)
+            known |= cross
+            slow = np.abs(fb) > 0.5 * np.abs(fa)
             step.fill(0.0)
             np.divide(fb, slope, out=step, where=~conv & (slope != 0.0))
             pa, pb = pb, pa
             fa, fb_buf = fb, fa
             np.subtract(pa, step, out=pb)
             np.minimum(np.maximum(pb, lo, out=pb), hi, out=pb)
+            # safeguard (Dekker's, with a progress test as in Brent's method): where a sign change brackets the
+            # root, a secant point outside the bracket (iterate, contrapoint), or after a step that did not halve
+            # the residual, is replaced by the bracket's midpoint
+            outside = (pb - pa) * (pb - contra) >= 0.0
+            outside |= slow
+            outside &= known
+            outside &= ~conv
+            np.copyto(pb, 0.5 * (pa + contra), where=outside)
         self.n_secant_fallbacks += 1
         return None
 
@@ -343,13 +362,27 @@ class RotorBEM:
             if not found.all():
                 self._no_bracket(vxa[~found], vya[~found], tha[~found])
         root = self._illinois(lo, hi, flo, fhi, vxa, vya, tha, c)
-        self._slope = None
         if idx is None:
             phi = root
         else:
             phi[idx] = root
         self.phi = phi
+        self._slope = self._root_slope(vx, vy, theta, phi)
         return phi
+
+    def _root_slope(self, vx, vy, theta, phi):
+        """d(residual)/d(phi) at the roots by a forward difference, for the next warm secant's first (Newton)
+        step; None where the fast path does not apply. Step 1e-7 rad: the residual at the root (<= ~1e-10)
+        then biases the slope by <= ~1e-3 relative, which only costs the secant part of one iteration."""
+        fk = self._fast
+        if fk is None:
+            return None
+        p = fk.prepare(vx, vy, theta, phi)
+        if p is None:
+            return None
+        f0 = fk.residual(p, fk.f0)
+        f1 = fk.residual(p + _SLOPE_STEP, fk.f1)
+        return (f1 - f0) / _SLOPE_STEP
 
     @staticmethod
     def _no_bracket(vx, vy, theta):
