@@ -291,7 +291,8 @@ class SweepReport:
 
     def summary(self) -> dict:
         return {"out_dir": str(self.out_dir), "runs": len(self.rows), "executed": self.executed,
-                "skipped": self.skipped, "failed": self.failed, "wall_s": self.wall_s,
+                "skipped": self.skipped, "failed": self.failed,
+                "failed_total": sum(r.get("status") != "ok" for r in self.rows), "wall_s": self.wall_s,
                 "index": str(self.index_path)}
 
 

@@ -178,7 +178,8 @@ def test_a_failing_run_is_recorded_and_the_rest_go_on(tmp_path, calls_dir):
     assert idx[FAIL_SEED]["status"] == "failed" and idx[FAIL_SEED]["rot_thrust.J3_percent"] is None
     assert idx[2]["rot_thrust.J3_percent"] > 0
     # recorded failures are skipped on resume unless asked to retry
-    assert sw.run_sweep(spec, tmp_path / "s", run_fn=fake_run, progress=False).executed == 0
+    again = sw.run_sweep(spec, tmp_path / "s", run_fn=fake_run, progress=False)
+    assert again.executed == 0 and again.summary()["failed_total"] == 1 and again.failed == 0
     assert sw.run_sweep(spec, tmp_path / "s", run_fn=fake_run, progress=False, retry_failed=True).executed == 1
 
 
