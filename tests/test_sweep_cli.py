@@ -95,7 +95,9 @@ def test_summary_table_means_and_ranges():
     np.testing.assert_array_equal(hi, [6.0, 1.0])
     assert t["adaptive"][1].tolist() == [1.0]  # the failed run is left out
     fig = sweep_summary_figure(rows)
-    assert "2 of" not in fig.get_suptitle() and "4 of 5 runs" in fig.get_suptitle()
+    assert "4 of 5 runs gave metrics (0 tests stopped early, 1 runs failed)" in fig.get_suptitle()
+    rows.append({**_row(11.4, "adaptive", None, None), "test_status": "stopped at t = 0.3 s (model): ..."})
+    assert "4 of 6 runs gave metrics (1 tests stopped early, 1 runs failed)" in sweep_summary_figure(rows).get_suptitle()
     assert fig.axes[1].get_xlabel() == "" and "(full scale)" in fig.axes[2].get_xlabel()
     with pytest.raises(ValueError, match="no runs"):
         sweep_summary_figure([])

@@ -4,7 +4,8 @@ wind speed, one line per compensator.
 Input: the rows of the sweep's index (``rthm_mj.sweep.read_index`` or ``flat_row``), i.e. dicts with
 ``wind_mps``, ``compensator``, ``status`` and ``<signal>.J1_percent`` / ``<signal>.J3_percent``. At each wind
 speed the line goes through the mean over the other axes (TI, delay, seed) and the bar spans their min..max.
-Failed runs and runs without metrics are left out (the count is in the title).
+Failed runs and runs without metrics (e.g. a test stopped early by the safety interlock) are left out; the
+title counts them.
 """
 
 from __future__ import annotations
@@ -46,7 +47,10 @@ def sweep_summary_figure(rows: list[dict], signals: tuple[str, ...] = ("rot_thru
     fig = Figure(figsize=(5.0 * len(signals), 7.0), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.subplots(2, len(signals), squeeze=False, sharex=True)
-    n_ok = sum(r.get("status") == "ok" for r in rows)
+    n_metrics = sum(r.get("status") == "ok" and any(r.get(f"{sig}.J3_percent") is not None for sig in signals)
+                    for r in rows)
+    n_failed = sum(r.get("status") != "ok" for r in rows)
+    n_stopped = sum(r.get("status") == "ok" and r.get("test_status") not in (None, "completed") for r in rows)
     for j, sig in enumerate(signals):
         for i, (metric, label) in enumerate((("J1_percent", "J1 = max sync. error [%]"),
                                              ("J3_percent", "J3 = NRMSE, eq. (19) [%]"))):
@@ -58,7 +62,8 @@ def sweep_summary_figure(rows: list[dict], signals: tuple[str, ...] = ("rot_thru
             a.grid(True, alpha=0.3)
         ax[1, j].set_xlabel("mean hub wind speed [m/s] (full scale)")
     ax[0, 0].legend(title="compensator", fontsize=8)
-    fig.suptitle(f"sweep summary: {n_ok} of {len(rows)} runs succeeded (mean over TI, delay, seed; bars min-max)")
+    fig.suptitle(f"sweep summary: {n_metrics} of {len(rows)} runs gave metrics ({n_stopped} tests stopped early, "
+                 f"{n_failed} runs failed); mean over TI, delay, seed; bars min-max")
     return fig
 
 
