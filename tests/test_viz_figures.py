@@ -94,7 +94,8 @@ def test_estimate_panels_leave_out_flags_and_counters():
     res.test.channels["Comp.saturated_force"] = np.zeros(n)
     res.test.channels["Comp.fallback"] = np.r_[np.zeros(n - 1), 1.0]
     res.test.channels["Comp.n_fallback"] = np.arange(n, dtype=float)
-    res.test.channels["Comp.delay_s"] = np.full(n, 0.022)
+    res.test.channels["Comp.delay_s"] = np.linspace(0.02, 0.022, n)
+    res.test.channels["Comp.noise_gain"] = np.full(n, 5.32)  # constant: not an estimate over time
     panels = vf.estimate_panels(res.test)
     assert panels == [["Comp.theta_0", "Comp.theta_1"], ["Comp.delay_steps"], ["Comp.delay_s"]]
     assert vf.estimate_panels(res.test, max_panels=2) == panels[:2]

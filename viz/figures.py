@@ -214,8 +214,8 @@ def tower_top_figure(result: HybridTestResult):
 
 def estimate_panels(record: RunRecord, max_panels: int = 6) -> list[list[str]]:
     """The ``Comp.*`` channels worth plotting, grouped into panels: all ``theta_*`` parameters together, then
-    each other continuous estimate alone (at most ``max_panels`` panels). Flags (only 0/1 values, or NaN) and
-    counters (``n_*``) are left out: they are in the time series and the rerun stream."""
+    each other estimate that varies alone (at most ``max_panels`` panels). Flags (only 0/1 values, or NaN),
+    constants and counters (``n_*``) are left out: they are in the time series and the rerun stream."""
     names = [k for k in record.channels if k.startswith("Comp.")]
     theta = [k for k in names if k[5:].startswith("theta")]
     panels = [theta] if theta else []
@@ -224,8 +224,8 @@ def estimate_panels(record: RunRecord, max_panels: int = 6) -> list[list[str]]:
             continue
         v = np.asarray(record[k], dtype=float)
         v = v[np.isfinite(v)]
-        if v.size == 0 or np.all((v == 0.0) | (v == 1.0)):
-            continue
+        if v.size == 0 or np.all((v == 0.0) | (v == 1.0)) or np.ptp(v) == 0.0:
+            continue  # nothing, a flag, or a constant (e.g. a polynomial compensator's fixed noise gain)
         panels.append([k])
     return panels[:max_panels]
 
