@@ -155,6 +155,10 @@ class RotorBEM:
         cb = math.cos(t.precone_rad)
         self._w_thrust = (np.ones((self.n_sets, nb, 1)) * (w * cb)).ravel()
         self._w_torque = (np.ones((self.n_sets, nb, 1)) * (w * cb * t.r_m * cb)).ravel()
+        cbt, sbt = math.cos(t.precone_rad), math.sin(t.precone_rad)
+        ctt, stt = math.cos(t.tilt_rad), math.sin(t.tilt_rad)
+        self._geo = dict(r_cb=r * cbt, r_cb_ct=r * cbt * ctt, z0=t.hub_height_m + r * (sbt * stt),
+                         st_sb=stt * sbt, ct_cb=ctt * cbt, st=stt)
         self.phi = None  # last solved inflow angles (warm start)
         self.n_residual_evals = 0
         self.n_secant_fallbacks = 0   # warm secant solves that were handed to the bracketed solve
@@ -183,22 +187,31 @@ class RotorBEM:
         leans upwind, the tilted shaft lifts the upwind side); lateral y = r cos(beta) sin(psi) (the sense of
         rotation only mirrors the field laterally).
         """
-        t = self.turbine
-        cb, sb = math.cos(t.precone_rad), math.sin(t.precone_rad)
-        ct, st = math.cos(t.tilt_rad), math.sin(t.tilt_rad)
-        r = self._r
-        y = r * cb * np.sin(psi)
-        z = t.hub_height_m + r * (cb * np.cos(psi) * ct + sb * st)
+        return self.positions_from_trig(np.sin(psi), np.cos(psi))
+
+    def positions_from_trig(self, sin_psi, cos_psi):
+        """``element_positions`` from sin and cos of the azimuths (shared with ``inflow_from_trig``)."""
+        g = self._geo
+        y = g["r_cb"] * sin_psi
+        z = g["r_cb_ct"] * cos_psi
+        z += g["z0"]
         return y, z
 
     def inflow(self, v_rel: np.ndarray, omega_rad_s: float, psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Axial and tangential inflow (m/s, blade frame, no induction) from the horizontal relative wind ``v_rel``
         at each element (CCBlade ``windComponents`` with zero yaw)."""
-        t = self.turbine
-        cb, sb = math.cos(t.precone_rad), math.sin(t.precone_rad)
-        ct, st = math.cos(t.tilt_rad), math.sin(t.tilt_rad)
-        vx = v_rel * (ct * cb + st * sb * np.cos(psi))
-        vy = v_rel * (st * np.sin(psi)) + omega_rad_s * self._r * cb
+        return self.inflow_from_trig(v_rel, omega_rad_s, np.sin(psi), np.cos(psi))
+
+    def inflow_from_trig(self, v_rel, omega_rad_s, sin_psi, cos_psi):
+        """``inflow`` from sin and cos of the azimuths: vx = V (cos(tilt) cos(beta) + sin(tilt) sin(beta) cos(psi)),
+        vy = V sin(tilt) sin(psi) + omega r cos(beta)."""
+        g = self._geo
+        vx = g["st_sb"] * cos_psi
+        vx += g["ct_cb"]
+        vx *= v_rel
+        vy = g["st"] * sin_psi
+        vy *= v_rel
+        vy += omega_rad_s * g["r_cb"]
         return vx, vy
 
     # ----------------------------------------------------------------- solve
@@ -504,6 +517,11 @@ class _FastKernel:
             self.hi = np.where(upper, np.pi - _EPS, 0.5 * np.pi)
         else:
             self.lo, self.hi = _EPS, 0.5 * np.pi
+        # the lattice coordinate of every iterate lies in [lo, hi] / step + xb: wrap (mod) only if that leaves
+        # [0, n_cells) (alpha outside [-pi, pi))
+        lo_x = np.min(self.lo) * self.inv_step + self.xb.min()
+        hi_x = np.max(self.hi) * self.inv_step + self.xb.max()
+        self.wrap = not (lo_x >= 0.0 and hi_x < self.n_cells)
         return p0
 
     def residual(self, p, out):
@@ -523,7 +541,8 @@ class _FastKernel:
         # polar lookup on the uniform lattice: x = (alpha + pi) / step wrapped to [0, n_cells), cell j, weight x - j
         x = np.multiply(p, self.inv_step, out=self.x)
         np.add(x, self.xb, out=x)
-        np.mod(x, self.n_cells, out=x)
+        if self.wrap:
+            np.mod(x, self.n_cells, out=x)
         j = self.j
         np.copyto(j, x, casting="unsafe")          # truncation = floor for x >= 0
         np.subtract(x, j, out=x)

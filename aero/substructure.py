@@ -101,18 +101,20 @@ class AeroSubstructure:
         self.time_s = 0.0
         self.rotor.reset_warm_start()
         psi = self._psi_offsets + self.drivetrain.azimuth_rad
-        vx, vy = self.rotor.inflow(self._sample_wind(psi), omega0, psi)
+        sin_psi, cos_psi = np.sin(psi), np.cos(psi)
+        vx, vy = self.rotor.inflow_from_trig(self._sample_wind(sin_psi, cos_psi), omega0, sin_psi, cos_psi)
         self._initial_thrust = self.rotor.loads(vx, vy, pitch0, warm=False)[0]
 
-    def _sample_wind(self, psi: np.ndarray) -> np.ndarray:
-        y, z = self.rotor.element_positions(psi)
+    def _sample_wind(self, sin_psi: np.ndarray, cos_psi: np.ndarray) -> np.ndarray:
+        y, z = self.rotor.positions_from_trig(sin_psi, cos_psi)
         u = np.asarray(self.wind.u_at(self.time_s, y, z), dtype=float)
         if u.shape != y.shape:
             raise ValueError(f"wind.u_at returned shape {u.shape}, expected {y.shape}")
-        if not np.all(np.isfinite(u)):
-            raise ValueError(f"wind field has non-finite speed at t = {self.time_s:.6g} s")
-        if np.any(u < 0.0):
-            raise ValueError(f"wind speed must be >= 0 m/s, got {u.min():.6g} m/s at t = {self.time_s:.6g} s")
+        u_min = u.min()                  # NaN propagates through min: one reduction checks both
+        if not (u_min >= 0.0 and math.isfinite(u.max())):
+            if not np.all(np.isfinite(u)):
+                raise ValueError(f"wind field has non-finite speed at t = {self.time_s:.6g} s")
+            raise ValueError(f"wind speed must be >= 0 m/s, got {u_min:.6g} m/s at t = {self.time_s:.6g} s")
         return u
 
     def step(self, hub_velocity_mps: float) -> AeroSample:
@@ -123,10 +125,11 @@ class AeroSubstructure:
         dtr = self.drivetrain
         omega = dtr.omega_rad_s
         psi = self._psi_offsets + dtr.azimuth_rad
-        u = self._sample_wind(psi)
+        sin_psi, cos_psi = np.sin(psi), np.cos(psi)
+        u = self._sample_wind(sin_psi, cos_psi)
         np.subtract(u, v_hub, out=self._u)
         pitch = self.controller.pitch_rad
-        vx, vy = self.rotor.inflow(self._u, omega, psi)
+        vx, vy = self.rotor.inflow_from_trig(self._u, omega, sin_psi, cos_psi)
         thrust, torque, _, _, _ = self.rotor.loads(vx, vy, pitch, warm=True)
         n_gear = self.turbine.drivetrain.gearbox_ratio
         if self.fixed_rpm is not None:
