@@ -1,9 +1,12 @@
 """Benchmark: median wall time of one ``AeroSubstructure.step`` (NREL 5 MW, 3 blades x 19 nodes, full-scale step
 0.01 s x sqrt(90)), in steady sheared wind and, when ``aero.wind`` is available, in a 13 x 13 Kaimal field.
 
-    python benchmarks/bench_aero_step.py [--steps N] [--wind U]
+    taskset -c 0 python benchmarks/bench_aero_step.py [--steps N] [--wind U] [--repeats R]
 
-Prints one JSON object: median and 90th percentile per step (ms), residual evaluations per step.
+Prints one JSON object per case: the median over R repeats of the per-repeat median step time (ms), the
+per-repeat medians themselves, the 90th percentile of all steps, and residual evaluations per step (since the
+warm secant fast path this count includes the evaluation at the accepted roots that the loads reuse; the older
+Illinois path did one more, uncounted, in its loads).
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=4000)
     ap.add_argument("--wind", type=float, default=11.4)
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     turbine = load_turbine()
     dt = 0.01 * math.sqrt(90.0)
@@ -50,11 +54,18 @@ def main() -> int:
     for name, wind in cases.items():
         sub = AeroSubstructure(turbine, wind, dt)
         _time(sub, 50)                          # warm-up
-        sub.reset()
-        evals0 = sub.rotor.n_residual_evals
-        dts = _time(sub, args.steps)
-        out[name] = {"median_ms": float(np.median(dts) * 1e3), "p90_ms": float(np.percentile(dts, 90) * 1e3),
-                     "residual_evals_per_step": (sub.rotor.n_residual_evals - evals0) / args.steps}
+        medians, all_dts, evals = [], [], 0
+        for _ in range(max(1, args.repeats)):
+            sub.reset()
+            evals0 = sub.rotor.n_residual_evals
+            dts = _time(sub, args.steps)
+            evals += sub.rotor.n_residual_evals - evals0
+            medians.append(float(np.median(dts) * 1e3))
+            all_dts.append(dts)
+        out[name] = {"median_ms": float(np.median(medians)), "repeat_medians_ms": medians,
+                     "p90_ms": float(np.percentile(np.concatenate(all_dts), 90) * 1e3),
+                     "residual_evals_per_step": evals / (args.steps * len(medians)),
+                     "secant_fallbacks": getattr(sub.rotor, "n_secant_fallbacks", None)}
     print(json.dumps(out, indent=2))
     return 0
 
