@@ -15,7 +15,7 @@ from rthm_mj.loadcases import load_case  # noqa: E402
 from test_viz_rerun import _verify  # noqa: E402
 from viz import rerun_sink as rs  # noqa: E402
 from viz.figures import write_run_figures  # noqa: E402
-from viz.rrd_read import read_scalars  # noqa: E402
+from test_viz_rerun import _channel  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +37,7 @@ def test_real_run_streams_every_row_and_the_recording_matches(streamed):
     _verify(path)
     for run, rec in (("test", result.test), ("reference", result.reference)):
         for ch in ("FMeas_[N]", "RotThrust_[kN]", "TTDspFA_[m]", "Wind1VelX_[m/s]"):
-            t, v = read_scalars(path, rs.entity_of(run, ch))
+            t, v = _channel(path, run, rec, ch)
             np.testing.assert_array_equal(v, rec[ch])  # float64 stored as sent
             np.testing.assert_allclose(t, rec["Time_[s]"], atol=1e-6)  # ns timeline read back to 1 us
     # the 3-D view from the loop's body positions (every 5th row), block drawn where the loop put it
@@ -52,7 +52,7 @@ def test_real_run_streams_every_row_and_the_recording_matches(streamed):
     np.testing.assert_allclose(np.array(blocks, dtype=float)[:, 0, 2], pos[::5, 2], atol=1e-6)
     comp = [k for k in result.test.channels if k.startswith("Comp.")]
     for ch in comp[:3]:
-        _, v = read_scalars(path, rs.entity_of("test", ch))
+        _, v = _channel(path, "test", result.test, ch)
         np.testing.assert_array_equal(v, result.test[ch])
 
 

@@ -19,7 +19,7 @@ from rthm_mj.hybrid import run_loop  # noqa: E402
 from rthm_mj.scaling import FROUDE_90  # noqa: E402
 from test_viz_synthetic import BODY_NAMES, synthetic_result  # noqa: E402
 from viz import rerun_sink as rs  # noqa: E402
-from viz.rrd_read import entity_paths, read_component, read_scalars  # noqa: E402
+from viz.rrd_read import entity_paths, read_component, read_scalars, read_series  # noqa: E402
 
 
 def _rerun_exe() -> str:
@@ -38,6 +38,12 @@ def _stream(result, path, every=100, **kw):
     return sink
 
 
+def _channel(path, run, record, channel, timeline="t_model"):
+    """(time, values) of one channel of ``run`` read back from the recording."""
+    entity, j = rs.locate(run, channel, record.channels)
+    return read_series(path, entity, j, timeline)
+
+
 def _verify(path):
     out = subprocess.run([_rerun_exe(), "rrd", "verify", str(path)], capture_output=True, text=True,
                          env={**os.environ, "RERUN_TELEMETRY_ENABLED": "false"}, timeout=120)
@@ -52,19 +58,23 @@ def test_saved_recording_verifies_and_reads_back_the_result_values(tmp_path):
     assert sink.rows_sent == {"test": 1000, "reference": 1000}
     _verify(path)
     ents = entity_paths(path)
-    assert {"forces/test/FDes", "forces/test/FCmd", "forces/test/FMeas", "ec/test", "tower_top/reference",
-            "thrust/test/RotThrust", "rotor/wind/test", "comp/theta_0", "tower3d/test/block"} <= ents
+    assert {"forces/test", "ec/test", "tower_top/reference", "thrust/test", "rotor/wind/test", "comp/theta",
+            "comp/other", "channels/test", "tower3d/test/block"} <= ents
+    assert "comp/theta" in ents and not any(e.startswith("comp/") and "reference" in e for e in ents)
     t_model = res.test["Time_[s]"]
     for run, record in (("test", res.test), ("reference", res.reference)):
-        for ch in ("FMeas_[N]", "RotThrust_[kN]", "TTDspFA_[m]", "Ec_[-]", "MdlTTAccFA_[m/s^2]"):
-            t, v = read_scalars(path, rs.entity_of(run, ch))
-            # float64 goes through unchanged; time is stored in ns and read back as a timedelta (1 us)
-            np.testing.assert_array_equal(v, record[ch])
+        for ch in record.channels:  # every channel, each in its group
+            if ch in rs.TIME_CHANNELS:
+                continue
+            t, v = _channel(path, run, record, ch)
+            # float64 goes through unchanged; time is stored in ns, read back to 1 us (float seconds)
+            np.testing.assert_array_equal(v, record[ch], err_msg=f"{run} {ch}")
             np.testing.assert_allclose(t, t_model, atol=1e-6)
-    t, v = read_scalars(path, "comp/theta_0")
-    np.testing.assert_array_equal(v, res.test["Comp.theta_0"])
+    t, v = read_scalars(path, "forces/test")
+    assert v.shape == (1000, 3)  # FDes, FCmd, FMeas in one entity
+    np.testing.assert_array_equal(v[:, 1], res.test["FCmd_[N]"])
     # the full-scale timeline: sqrt(90) times the model time (Froude), to 1 us
-    tf, _ = read_scalars(path, rs.entity_of("test", "RotThrust_[kN]"), timeline="t_full")
+    tf, _ = _channel(path, "test", res.test, "RotThrust_[kN]", timeline="t_full")
     np.testing.assert_allclose(tf, t_model * math.sqrt(90.0), atol=1e-6)
 
 
@@ -176,9 +186,9 @@ def test_run_loop_streams_chunks_during_the_run(tmp_path):
     assert spy.calls[0][3] == "running" and spy.calls[4][3] == "completed"
     _verify(path)
     for run in ("test", "reference"):
-        _, v = read_scalars(path, rs.entity_of(run, "RotThrust_[kN]"))
+        _, v = _channel(path, run, records[run], "RotThrust_[kN]")
         np.testing.assert_array_equal(v, records[run]["RotThrust_[kN]"])
-    _, g = read_scalars(path, "comp/gain")
+    _, g = _channel(path, "test", records["test"], "Comp.gain")
     np.testing.assert_array_equal(g, records["test"]["Comp.gain"])
     # the 3-D view streamed from the loop's body positions, every 5th row, while running
     t, blocks = read_component(path, "tower3d/test/block", "Boxes3D:centers")
@@ -217,6 +227,19 @@ def test_sink_from_args_and_bad_sink_parameters(tmp_path):
     sink.close()
     sink.rec.disconnect()
     _verify(tmp_path / "f.rrd")
+
+
+def test_layout_groups_every_channel_once():
+    res = synthetic_result(50, skip_full_s=0.0)
+    groups = rs.layout("test", res.test.channels)
+    flat = [c for _, g in groups for c in g]
+    assert sorted(flat) == sorted(k for k in res.test.channels if k not in rs.TIME_CHANNELS)
+    assert dict(groups)["forces/test"] == ["FDes_[N]", "FCmd_[N]", "FMeas_[N]"]
+    assert dict(groups)["comp/theta"] == ["Comp.theta_0", "Comp.theta_1"]
+    assert rs.locate("test", "Comp.delay_steps", res.test.channels) == ("comp/other", 0)
+    assert not any(e.startswith("comp/") for e, _ in rs.layout("reference", res.reference.channels))
+    with pytest.raises(KeyError, match="not streamed"):
+        rs.locate("test", "Nope_[-]", res.test.channels)
 
 
 def test_default_blueprint_builds():

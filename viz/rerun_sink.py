@@ -1,22 +1,27 @@
 """Live view of a hybrid test in rerun (0.41): a sink for ``rthm_mj.hybrid.run_loop`` that streams chunks.
 
 The loop calls ``sink.chunk(run, record, start, stop)`` every ~100 exchanges with the rows written since the last
-call; each call sends those rows of every channel with one ``send_columns`` per entity (per-sample ``log`` costs
-~0.1-0.4 ms, DESIGN.md section 5; a column costs about the same for 100 samples). Two timelines: ``t_model``
-(``Time_[s]``, model scale) and ``t_full`` (``TimeFull_[s]``, full scale).
+call; each call sends those rows with one ``send_columns`` per entity, each entity holding several series (one
+``Scalars`` row of k values per sample). Per-sample ``log`` costs ~0.1-0.4 ms (DESIGN.md section 5); a
+``send_columns`` call costs ~0.2 ms whatever it holds, so grouping the ~20 channels into ~8 entities cuts the
+cost of streaming several-fold. Two timelines: ``t_model`` (``Time_[s]``, model scale) and ``t_full``
+(``TimeFull_[s]``, full scale).
 
-Entities (``run`` is ``test`` or ``reference``):
+Entities (``run`` is ``test`` or ``reference``), series in this order:
 
-==================================  ==============================================================  =========
-``forces/<run>/{FDes,FCmd,FMeas}``  desired / command / measured actuator force [N]                  model
-``ec/<run>``                        correlation error Ec = FMeas / FDes [-], eq. (18)                 -
-``thrust/<run>/{RotThrust,Des}``    rotor thrust applied / desired [kN]                               full
-``tower_top/<run>``                 tower-top fore-aft displacement [m]                               full
-``rotor/{wind,speed,pitch}/<run>``  hub wind [m/s], rotor speed [rpm], blade pitch [deg]              full
-``comp/<estimate>``                 the compensator's estimates (``Comp.*`` channels of the test)     -
-``channels/<run>/<name>``           every other channel, name with unit made path-safe               as named
-``tower3d/<run>/...``               tower line strip, body points, top block box, actuator rod [m]    model
-==================================  ==============================================================  =========
+=============================  ====================================================================  =========
+``forces/<run>``               FDes, FCmd, FMeas: desired / command / measured actuator force [N]    model
+``ec/<run>``                   Ec = FMeas / FDes [-], eq. (18)                                        -
+``thrust/<run>``               RotThrust, RotThrustDes: rotor thrust applied / desired [kN]          full
+``tower_top/<run>``            TTDspFA: tower-top fore-aft displacement [m]                          full
+``rotor/{wind,speed,pitch}/<run>``  hub wind [m/s], rotor speed [rpm], blade pitch [deg]             full
+``comp/theta``, ``comp/other``  the compensator's estimates (``Comp.*`` of the test): the RLS         -
+                               parameters theta_*, and all the others
+``channels/<run>``             every other channel, in the record's order                           as named
+``tower3d/<run>/...``          tower line strip, body points, top block box, actuator rod [m]        model
+=============================  ====================================================================  =========
+
+``layout(run, channel_names)`` gives the (entity, channels) groups; ``locate`` where one channel went.
 
 The 3-D view draws ``record.arrays["body_pos"]`` (n, n_bodies, 3) with ``meta["body_names"]``: bodies whose name
 holds ``block`` are the top mass (a box), ``rod`` or ``load_cell`` the loading train (a line from the rod's far
@@ -30,7 +35,6 @@ rerun is imported here only; nothing in the numerics imports this module.
 
 from __future__ import annotations
 
-import re
 import sys
 from pathlib import Path
 
@@ -40,19 +44,16 @@ from viz.cli_args import RERUN_MODES as MODES, add_rerun_argument  # noqa: F401 
 APP_ID = "rthm-mj"
 RUNS = ("test", "reference")
 
-#: channel -> (panel, leaf) for the grouped panels; leaf None means ``<panel>/<run>`` itself
-GROUPED = {
-    "FDes_[N]": ("forces", "FDes"),
-    "FCmd_[N]": ("forces", "FCmd"),
-    "FMeas_[N]": ("forces", "FMeas"),
-    "Ec_[-]": ("ec", None),
-    "RotThrust_[kN]": ("thrust", "RotThrust"),
-    "RotThrustDes_[kN]": ("thrust", "RotThrustDes"),
-    "TTDspFA_[m]": ("tower_top", None),
-    "Wind1VelX_[m/s]": ("rotor/wind", None),
-    "RotSpeed_[rpm]": ("rotor/speed", None),
-    "BldPitch1_[deg]": ("rotor/pitch", None),
-}
+#: the panels' entities and their series, in order (``<panel>/<run>``)
+PANELS = (
+    ("forces", ("FDes_[N]", "FCmd_[N]", "FMeas_[N]")),
+    ("ec", ("Ec_[-]",)),
+    ("thrust", ("RotThrust_[kN]", "RotThrustDes_[kN]")),
+    ("tower_top", ("TTDspFA_[m]",)),
+    ("rotor/wind", ("Wind1VelX_[m/s]",)),
+    ("rotor/speed", ("RotSpeed_[rpm]",)),
+    ("rotor/pitch", ("BldPitch1_[deg]",)),
+)
 TIME_CHANNELS = ("Time_[s]", "TimeFull_[s]")
 _RUN_COLOR = {"test": (230, 120, 20), "reference": (40, 100, 220)}
 _FORCE_COLOR = {"FDes": (40, 100, 220), "FCmd": (40, 170, 60), "FMeas": (230, 120, 20)}
@@ -61,22 +62,38 @@ ROD_KEYS = ("rod", "load_cell")
 REFERENCE_OFFSET_M = 0.4  # the reference tower is drawn beside the test tower (y, model-scale metres)
 
 
-def entity_of(run: str, channel: str) -> str:
-    """The entity path a channel of ``run`` is streamed to."""
-    if channel.startswith("Comp."):
-        return "comp/" + _safe(channel[5:])
-    if channel in GROUPED:
-        panel, leaf = GROUPED[channel]
-        return f"{panel}/{run}" + ("" if leaf is None else f"/{leaf}")
-    return f"channels/{run}/{_safe(channel)}"
+def layout(run: str, channel_names) -> list[tuple[str, list[str]]]:
+    """The entities a record of ``run`` with these channels is streamed to: [(entity path, [channel, ...])].
+
+    ``Comp.*`` channels go to ``comp/theta`` and ``comp/other`` for the test only; the reference has none.
+    """
+    names = [k for k in channel_names if k not in TIME_CHANNELS]
+    groups, used = [], set()
+    for panel, chans in PANELS:
+        present = [c for c in chans if c in names]
+        if present:
+            groups.append((f"{panel}/{run}", present))
+            used.update(present)
+    if run == "test":
+        theta = [k for k in names if k.startswith("Comp.theta")]
+        other = [k for k in names if k.startswith("Comp.") and k not in theta]
+        groups += [(e, g) for e, g in (("comp/theta", theta), ("comp/other", other)) if g]
+    rest = [k for k in names if k not in used and not k.startswith("Comp.")]
+    if rest:
+        groups.append((f"channels/{run}", rest))
+    return groups
 
 
-def _safe(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_")
+def locate(run: str, channel: str, channel_names) -> tuple[str, int]:
+    """(entity path, series index) of one channel of ``run`` (see ``layout``)."""
+    for entity, group in layout(run, channel_names):
+        if channel in group:
+            return entity, group.index(channel)
+    raise KeyError(f"channel {channel!r} of {run!r} is not streamed")
 
 
 def _label(run: str, channel: str) -> str:
-    return channel if channel.startswith("Comp.") else f"{run}: {channel}"
+    return channel[5:] if channel.startswith("Comp.") else f"{run}: {channel}"
 
 
 class RerunSink:
@@ -96,7 +113,7 @@ class RerunSink:
         self.magnify = float(magnify)
         self.body_every = body_every
         self.block_half = float(block_half_size_m)
-        self._styled: set[str] = set()
+        self._layout: dict[str, list[tuple[str, list[str]]]] = {}
         self._rest: dict[str, np.ndarray] = {}
         self.rows_sent = {r: 0 for r in RUNS}
         self.mode: str | None = None  # set by make_sink; "serve" means the data live only while this process runs
@@ -112,16 +129,18 @@ class RerunSink:
         if "TimeFull_[s]" in ch:
             times["t_full"] = np.asarray(ch["TimeFull_[s]"][start:stop], dtype=float)
         idx = [rr.TimeColumn(k, duration=v) for k, v in times.items()]
-        for name, values in ch.items():
-            if name in TIME_CHANNELS:
-                continue
-            if name.startswith("Comp.") and run != "test":
-                continue
-            path = entity_of(run, name)
-            if path not in self._styled:
-                self._style(path, run, name)
-            self.rec.send_columns(path, indexes=idx,
-                                  columns=rr.Scalars.columns(scalars=np.asarray(values[start:stop], dtype=float)))
+        groups = self._layout.get(run)
+        if groups is None:  # first chunk of this run: fix the layout, style the series once (static)
+            groups = self._layout[run] = layout(run, ch)
+            for entity, chans in groups:
+                self._style(entity, run, chans)
+        rows = stop - start
+        for entity, chans in groups:
+            block = np.empty((rows, len(chans)))
+            for j, name in enumerate(chans):
+                block[:, j] = ch[name][start:stop]
+            self.rec.send_columns(entity, indexes=idx, columns=rr.Scalars.columns(scalars=block.reshape(-1))
+                                  .partition(lengths=np.full(rows, len(chans))))
         self.rows_sent[run] = self.rows_sent.get(run, 0) + (stop - start)
         pos = getattr(record, "arrays", {}).get("body_pos")
         names = record.meta.get("body_names")
@@ -133,18 +152,21 @@ class RerunSink:
         self.rec.flush()
 
     # ------------------------------------------------------------------ helpers
-    def _style(self, path: str, run: str, name: str) -> None:
+    def _style(self, entity: str, run: str, chans: list[str]) -> None:
         import rerun as rr
 
-        leaf = path.rsplit("/", 1)[-1]
-        color = _FORCE_COLOR.get(leaf) if path.startswith("forces/") else _RUN_COLOR.get(run)
-        if name == "RotThrustDes_[kN]":
-            color = (150, 150, 150)
-        kw = {"names": _label(run, name)}
-        if color is not None and not name.startswith("Comp."):
-            kw["colors"] = [color]
-        self.rec.log(path, rr.SeriesLines(**kw), static=True)
-        self._styled.add(path)
+        if entity.startswith("forces/"):
+            colors = [_FORCE_COLOR[c.split("_")[0]] for c in chans]
+        elif entity.startswith("thrust/"):
+            colors = [_RUN_COLOR[run] if c == "RotThrust_[kN]" else (150, 150, 150) for c in chans]
+        elif len(chans) == 1 and run in _RUN_COLOR:
+            colors = [_RUN_COLOR[run]]
+        else:
+            colors = None  # many series: rerun's palette
+        kw = {"names": [_label(run, c) for c in chans]}
+        if colors is not None:
+            kw["colors"] = colors
+        self.rec.log(entity, rr.SeriesLines(**kw), static=True)
 
     def _bodies(self, run: str, rr, pos: np.ndarray, names: list[str], times: dict, start: int) -> None:
         if pos.ndim != 3 or pos.shape[1] != len(names) or pos.shape[2] != 3:
@@ -218,7 +240,11 @@ def default_blueprint(comp_names: tuple[str, ...] = (), magnify: float = 50.0):
         ts(origin="/rotor/pitch", name="Blade pitch [deg] (full)"),
     )
     views_bottom = rrb.Horizontal(
-        ts(origin="/comp", name="Compensator estimates (Figs. 12/15)"),
+        rrb.Tabs(
+            ts(origin="/comp/theta", name="Estimated parameters theta (Figs. 12/15)"),
+            ts(origin="/comp/other", name="Other compensator states"),
+            ts(origin="/channels", name="Other channels (units in the names)"),
+        ),
         rrb.Spatial3DView(origin="/tower3d", name=f"Tower, model scale (horizontal motion x{magnify:g})"),
     )
     return rrb.Blueprint(rrb.Vertical(views_force, views_resp, views_rotor, views_bottom,

@@ -49,6 +49,19 @@ def read_component(path: str | Path, entity: str, component: str, timeline: str 
 
 
 def read_scalars(path: str | Path, entity: str, timeline: str = "t_model") -> tuple[np.ndarray, np.ndarray]:
-    """(time in seconds on ``timeline``, values) of a scalar series."""
+    """(time in seconds on ``timeline``, values of shape (n, k)) of an entity's k scalar series."""
     t, vals = read_component(path, entity, "Scalars:scalars", timeline)
-    return t, np.array([v[0] if v else np.nan for v in vals], dtype=float)
+    k = max((len(v) for v in vals if v), default=0)
+    out = np.full((len(vals), k), np.nan)
+    for i, v in enumerate(vals):
+        if v:
+            out[i, : len(v)] = v
+    return t, out
+
+
+def read_series(path: str | Path, entity: str, index: int = 0, timeline: str = "t_model"):
+    """(time in seconds, values) of series ``index`` of an entity (see ``viz.rerun_sink.locate``)."""
+    t, v = read_scalars(path, entity, timeline)
+    if not 0 <= index < v.shape[1]:
+        raise IndexError(f"{entity!r} holds {v.shape[1]} series, asked for series {index}")
+    return t, v[:, index]
