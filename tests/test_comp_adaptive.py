@@ -252,3 +252,25 @@ def test_paper_form_rejects_a_lead_and_factory_names():
     with pytest.raises(ValueError, match="atsc"):
         make_compensator("atsc", dt=DT, tau=TAU, bogus=1)
     assert make_compensator("adaptive-paper", dt=DT, tau=TAU).name == "adaptive-paper"
+
+
+@pytest.mark.parametrize("name", ["none", "poly2", "adaptive", "adaptive-paper", "atsc"])
+def test_reset_reproduces_the_run_and_estimate_keys_are_stable(name):
+    # the hybrid loop names its log columns from the first estimates and fills them by position
+    ls = LoadingSystem(DT, TAU)
+    ident = identification(ls)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        comp = make_compensator(name, dt=DT, tau=TAU, **({} if name in ("none", "poly2") else
+                                                         {"identification": ident}))
+    keys = list(comp.estimates)
+    desired = band_limited(300, 0.5, 12, mean=7e5, std=1e5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        first, _ = run(comp, ls, desired)
+        assert list(comp.estimates) == keys
+        assert all(isinstance(v, float) for v in comp.estimates.values())
+        comp.reset()
+        ls.reset()
+        second, _ = run(comp, ls, desired)
+    np.testing.assert_array_equal(first, second)
