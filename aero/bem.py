@@ -12,7 +12,9 @@ angle phi per section, solved in a bracket that is proved to hold a root, so the
 - Precone and shaft tilt project the wind on the coned, tilted blade as in CCBlade's ``windComponents``.
 Elements whose inflow is not a windmill state (axial or tangential velocity <= 0: reversed wind, a parked rotor)
 get no induction (a = a' = 0, phi = atan2(Vx, Vy)): momentum theory does not apply there, and this keeps the
-loads finite. Nodes at exactly r = R_hub or r = R_tip carry no load (F = 0 there).
+loads finite. As AeroDyn v15: the tip-loss radius is that of the last blade node, and a node where the tip- or
+hub-loss constant is 0 (the last node; a node at r = R_hub) has fixed induction a = 1, a' = 0 (phi = atan2(0, Vy),
+W = |Vy|) and carries that load.
 Full scale, SI, radians inside; rpm and degrees only at the public edge.
 """
 
@@ -136,13 +138,24 @@ class RotorBEM:
         self._sigma_p = nb * self._chord / (2.0 * np.pi * r)
         self.table = PolarTable(t.polars)
         self._offsets = self.table.row_offsets((ones * t.af_index).ravel())
-        tip_c = nb * (t.tip_radius_m - r) / (2.0 * r)
+        # AeroDyn v15 (BEMT_SetParameters, Init_BEMTmodule): the tip-loss radius is zTip, the distance along the
+        # blade of its LAST NODE (62.9999 m for the NREL 5 MW file), not the nominal rotor radius
+        z_tip = float(np.max(t.r_m))
+        tip_c = nb * (z_tip - r) / (2.0 * r)
         hub_c = nb * (r - t.hub_radius_m) / (2.0 * max(t.hub_radius_m, 1e-12))
+        # AeroDyn's FixedInductions: a node whose tip- or hub-loss constant is 0 (the tip node, a node at the hub
+        # radius) gets a = 1, a' = 0 whatever the inflow, so phi = atan2(0, Vy) and W = |Vy|: it is loaded
+        fixed = np.zeros(r.size, dtype=bool)
         self._live = np.ones(r.size, dtype=bool)
         if t.tip_loss:
+            fixed |= np.abs(tip_c) <= 1e-12
             self._live &= tip_c > 0.0
         if t.hub_loss:
+            fixed |= np.abs(hub_c) <= 1e-12
             self._live &= hub_c > 0.0
+        self._live &= ~fixed
+        self._fixed = fixed
+        self._fixed_idx = np.nonzero(fixed)[0]
         # no loss model -> constant inf (F = 1); dead nodes -> inf too (their loads are zeroed after the solve)
         self._tip_c = np.where(t.tip_loss & self._live, tip_c, np.inf)
         self._hub_c = np.where(t.hub_loss & self._live, hub_c, np.inf)
@@ -451,9 +464,21 @@ class RotorBEM:
         q = 0.5 * self.turbine.air_density_kg_m3 * w2 * self._chord * self._live
         fn = q * (cl * cphi + cd * sphi)
         ft = q * (cl * sphi - cd * cphi)
+        if self._fixed_idx.size:
+            i = self._fixed_idx
+            phi = phi.copy()
+            phi[i], fn[i], ft[i] = self._fixed_loads(vy[i], theta[i], i)
         thrust = float(fn @ self._w_thrust)
         torque = float(ft @ self._w_torque)
         return thrust, torque, fn, ft, phi
+
+    def _fixed_loads(self, vy, theta, i):
+        """(phi, fn, ft) of AeroDyn's fixed-induction nodes ``i`` (a = 1, a' = 0): phi = atan2(0, Vy), W = |Vy|."""
+        phi = np.arctan2(0.0, vy)
+        cl, cd = self.table.lookup(phi - theta, self._offsets[i])
+        q = 0.5 * self.turbine.air_density_kg_m3 * vy * vy * self._chord[i]
+        sphi, cphi = np.sin(phi), np.cos(phi)
+        return phi, q * (cl * cphi + cd * sphi), q * (cl * sphi - cd * cphi)
 
 
 class _FastKernel:
@@ -509,6 +534,7 @@ class _FastKernel:
         if not (p0.min() > 0.0 and p0.max() < np.pi):
             return None
         self.vx, self.vy = vxl, vyl
+        self.theta_full = theta
         self.inv_lambda = vxl / vyl
         self.xb = (np.pi - theta[lv]) * self.inv_step       # (alpha + pi) / step = phi / step + xb
         upper = p0 > 0.5 * np.pi
@@ -596,8 +622,15 @@ class _FastKernel:
         ft[self.live] = ft_l
         phi = np.arctan2(vx, vy)
         phi[self.live] = p
-        rotor.phi = phi
-        return float(fn_l @ self.w_thrust), float(ft_l @ self.w_torque), fn, ft, phi
+        rotor.phi = phi.copy()
+        thrust = float(fn_l @ self.w_thrust)
+        torque = float(ft_l @ self.w_torque)
+        i = rotor._fixed_idx
+        if i.size:
+            phi[i], fn[i], ft[i] = rotor._fixed_loads(vy[i], self.theta_full[i], i)
+            thrust += float(fn[i] @ rotor._w_thrust[i])
+            torque += float(ft[i] @ rotor._w_torque[i])
+        return thrust, torque, fn, ft, phi
 
 
 def _buhl_fast(k, f_loss):

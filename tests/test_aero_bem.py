@@ -180,3 +180,35 @@ def test_reversed_or_zero_relative_wind_gives_finite_loads(hub_velocity):
 def test_bad_inputs_are_refused(kwargs, field):
     with pytest.raises(ValueError, match=field):
         rotor_loads(load_turbine(), **kwargs)
+
+
+def test_end_nodes_have_aerodyn_fixed_induction():
+    """AeroDyn v15 (BEMT_SetParameters): the tip-loss radius is the last node's (62.9999 m here), and a node whose
+    tip- or hub-loss constant is 0 gets a = 1, a' = 0: phi = 0, W = Vy, load 0.5 rho Vy^2 c (cl, -cd) at
+    alpha = -(twist + pitch), each coefficient read straight from the node's airfoil file."""
+    t = load_turbine()
+    rotor = RotorBEM(t)
+    psi = rotor.blade_azimuths(0.2)
+    vx, vy = rotor.inflow(np.full(psi.size, 8.0), 9.0 * math.pi / 30.0, psi)
+    pitch = math.radians(1.0)
+    _, _, fn, ft, phi = rotor.loads(vx, vy, pitch, warm=False)
+    r = rotor._r
+    r_last = float(np.max(t.r_m))
+    assert r_last < t.tip_radius_m                            # 62.9999 m vs the nominal 63 m
+    inner = r == t.r_m[-2]
+    np.testing.assert_allclose(rotor._tip_c[inner], t.n_blades * (r_last - r[inner]) / (2.0 * r[inner]),
+                               rtol=1e-15)
+    ends = (r == r_last) | (r == t.hub_radius_m)
+    assert ends.sum() == 2 * t.n_blades
+    af = np.tile(np.asarray(t.af_index), t.n_blades)
+    for i in np.nonzero(ends)[0]:
+        p = t.polars[af[i]]
+        alpha_deg = -math.degrees(rotor._twist[i] + pitch)
+        cl = np.interp(alpha_deg, p.alpha_deg, p.cl)
+        cd = np.interp(alpha_deg, p.alpha_deg, p.cd)
+        q = 0.5 * t.air_density_kg_m3 * vy[i] ** 2 * rotor._chord[i]
+        assert phi[i] == 0.0
+        # 1e-12: the polar lattice lookup vs np.interp differ by round-off only (test_aero_speed_equivalence)
+        assert fn[i] == pytest.approx(q * cl, rel=1e-12, abs=1e-9)
+        assert ft[i] == pytest.approx(-q * cd, rel=1e-12, abs=1e-9)
+    assert np.all(fn[r == r_last] > 0.0)                      # the tip node is loaded (cl(-1.1 deg) > 0)

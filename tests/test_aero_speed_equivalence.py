@@ -43,7 +43,7 @@ def _ref_consts(rotor):
     r = rotor._r
     af = np.tile(np.asarray(t.af_index), rotor.n_sets * t.n_blades)
     sigma_p = t.n_blades * rotor._chord / (2.0 * np.pi * r)
-    tip_c = t.n_blades * (t.tip_radius_m - r) / (2.0 * r)
+    tip_c = t.n_blades * (np.max(t.r_m) - r) / (2.0 * r)      # AeroDyn's zTip: the last node
     hub_c = t.n_blades * (r - t.hub_radius_m) / (2.0 * t.hub_radius_m)
     return af, sigma_p, tip_c, hub_c
 
@@ -54,6 +54,13 @@ def _ref_loads_from_phi(rotor, vx, vy, theta, phi, live):
     af, sigma_p, tip_c, hub_c = _ref_consts(rotor)
     fn = np.zeros(phi.size)
     ft = np.zeros(phi.size)
+    for i in np.nonzero(_fixed(rotor))[0]:
+        # AeroDyn's fixed-induction nodes (tip node, node at the hub radius): a = 1, a' = 0
+        p = math.atan2(0.0, vy[i])
+        cl, cd = _ref_polar(t, af[i], p - theta[i])
+        q = 0.5 * t.air_density_kg_m3 * vy[i] ** 2 * rotor._chord[i]
+        fn[i] = q * (cl * math.cos(p) + cd * math.sin(p))
+        ft[i] = q * (cl * math.sin(p) - cd * math.cos(p))
     for i in np.nonzero(live)[0]:
         cl, cd = _ref_polar(t, af[i], phi[i] - theta[i])
         _, a, ap, _ = inflow_residual(phi[i], vx[i], vy[i], theta[i], sigma_p[i], tip_c[i], hub_c[i], cl, cd)
@@ -70,10 +77,15 @@ def _ref_loads_from_phi(rotor, vx, vy, theta, phi, live):
     return thrust, torque
 
 
+def _fixed(rotor):
+    t = rotor.turbine
+    return (rotor._r == np.max(t.r_m)) | (rotor._r == t.hub_radius_m)
+
+
 def _live(rotor, vx, vy):
     t = rotor.turbine
     r = rotor._r
-    return (r > t.hub_radius_m) & (r < t.tip_radius_m) & (vx > 0.0) & (vy > 0.0)
+    return (r > t.hub_radius_m) & (r < np.max(t.r_m)) & (vx > 0.0) & (vy > 0.0)
 
 
 def _ref_loads_brentq(rotor, vx, vy, theta):
