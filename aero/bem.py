@@ -40,6 +40,9 @@ _WARM_HALF_WIDTHS = (0.02, 0.1)
 # ~3.9 per step besides that one in a 10 % Kaimal field; the tip node (r = 62.9999 m, F ~ 0.004, a residual far from
 # linear) can need ~9 after a large change of state (tests/test_aero_speed_equivalence.py, 15 m/s); 12 bounds it.
 _SECANT_MAXIT = 12
+# the safeguard below (bisection) is applied from this secant iteration on: the first iterations of a warm step
+# converge superlinearly (measured), and the bracket is tracked from the start, so only its checks are deferred
+_SAFEGUARD_FROM = 2
 _FD_STEP = 1e-6        # rad: second secant point when no slope from the previous step is known
 _SLOPE_STEP = 1e-7     # rad: forward difference for the residual slope after a bracketed solve
 _BUHL_K = 2.0 / 3.0    # k above which Buhl's high-induction correction applies (a > 0.4)
@@ -305,7 +308,7 @@ class RotorBEM:
         step = np.empty(pa.size)
         contra = np.empty(pa.size)             # Dekker's contrapoint: residual of opposite sign to the iterate
         known = np.zeros(pa.size, dtype=bool)
-        for _ in range(_SECANT_MAXIT):
+        for it in range(_SECANT_MAXIT):
             fb = fk.residual(pb, fb_buf)
             dp = pb - pa
             moved = dp != 0.0
@@ -321,7 +324,9 @@ class RotorBEM:
             cross = fa * fb < 0.0
             np.copyto(contra, pa, where=cross)
             known |= cross
-            slow = np.abs(fb) > 0.5 * np.abs(fa)
+            guard = it >= _SAFEGUARD_FROM
+            if guard:
+                slow = np.abs(fb) > 0.5 * np.abs(fa)
             step.fill(0.0)
             np.divide(fb, slope, out=step, where=~conv & (slope != 0.0))
             pa, pb = pb, pa
@@ -331,11 +336,12 @@ class RotorBEM:
             # safeguard (Dekker's, with a progress test as in Brent's method): where a sign change brackets the
             # root, a secant point outside the bracket (iterate, contrapoint), or after a step that did not halve
             # the residual, is replaced by the bracket's midpoint
-            outside = (pb - pa) * (pb - contra) >= 0.0
-            outside |= slow
-            outside &= known
-            outside &= ~conv
-            np.copyto(pb, 0.5 * (pa + contra), where=outside)
+            if guard:
+                outside = (pb - pa) * (pb - contra) >= 0.0
+                outside |= slow
+                outside &= known
+                outside &= ~conv
+                np.copyto(pb, 0.5 * (pa + contra), where=outside)
         self.n_secant_fallbacks += 1
         return None
 
