@@ -7,7 +7,10 @@ wall times noisy:
 
 * wall time of the run (``time.perf_counter``), median over repeats, with and without the sink;
 * CPU time of the process (``time.process_time``: all threads, so it includes rerun's encoder/writer threads);
-* time spent inside ``sink.chunk`` (the loop waits for it), as a fraction of the streamed run's wall time.
+* time spent inside ``sink.chunk`` (the loop waits for it), as a fraction of the streamed run's wall time;
+* replay: the finished run streamed again, in the loop's chunks (100 rows), into a fresh sink, with the flush:
+  the whole cost of streaming (wall and CPU of all threads, rerun's encoder/writer threads included) measured
+  alone, so that it does not drown in the run-to-run noise of a shared machine.
 
 Overheads are given from the medians (as asked) and from the minima (the least-disturbed repeats).
 
@@ -75,6 +78,17 @@ def main(argv=None) -> int:
                     r["in_sink_pct"].append(sink.seconds / wall * 100.0)
                     size = (Path(tmp) / f"r{k}.rrd").stat().st_size
                     rows, calls = sum(sink.sink.rows_sent.values()), sink.calls
+        replay_wall, replay_cpu = [], []
+        for k in range(args.repeats):
+            sink = make_sink("save", str(Path(tmp) / f"replay{k}.rrd"))
+            w0, c0 = time.perf_counter(), time.process_time()
+            for run, rec in (("test", res.test), ("reference", res.reference)):
+                for a in range(0, rec.n, 100):
+                    sink.chunk(run, rec, a, min(rec.n, a + 100))
+            sink.close()
+            replay_wall.append(time.perf_counter() - w0)
+            replay_cpu.append(time.process_time() - c0)
+            sink.rec.disconnect()
     med = {s: {k: statistics.median(v) for k, v in r.items()} for s, r in runs.items()}
     out = {
         "load_case": cfg.name, "compensator": cfg.compensator, "duration_full_s": cfg.duration_full_s,
@@ -88,6 +102,9 @@ def main(argv=None) -> int:
         "min_cpu_overhead_percent": (min(runs[True]["cpu"]) / min(runs[False]["cpu"]) - 1.0) * 100.0,
         "median_time_in_sink_s": med[True]["in_sink"],
         "median_time_in_sink_percent_of_wall": med[True]["in_sink_pct"],
+        "replay_wall_s": replay_wall, "replay_cpu_s": replay_cpu,
+        "median_replay_percent_of_run_wall": statistics.median(replay_wall) / med[False]["wall"] * 100.0,
+        "median_replay_cpu_percent_of_run_cpu": statistics.median(replay_cpu) / med[False]["cpu"] * 100.0,
         "rows_streamed": rows, "chunk_calls": calls, "rrd_bytes": size,
     }
     print(json.dumps(out, indent=2))
