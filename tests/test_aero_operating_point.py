@@ -30,10 +30,10 @@ def _of(curve, name, u):
 # has tower potential flow, the Minnema/Pierce unsteady-airfoil model and the skewed-wake model on, and its
 # rotor CP below rated is ~3 % lower than WT_Perf's at equal inflow (0.467 vs 0.481 at 8 m/s). Below rated the
 # torque law turns that into a ~2 % higher rotor speed and ~6-7 % more thrust; at and above rated the pitch
-# loop absorbs the CP difference and thrust agrees to ~1 %. Hence 6 % at 11.4 and 18 m/s (the figure)
-# and 8 % at 8 m/s (measured +5.6 %, +0.9 %, +0.9 % at 8, 11.4, 18 m/s with AeroDyn's fixed-induction end nodes;
-# +6.7 %, +0.4 %, +3.9 % before them: `rthm bem --openfast-curve`).
-@pytest.mark.parametrize("u, tol", [(8.0, 0.08), (11.4, 0.06), (18.0, 0.06)])
+# loop absorbs the CP difference and thrust agrees to ~1 %. Hence the 6 % at all three speeds (measured
+# +5.6 %, +0.9 %, +0.9 % at 8, 11.4, 18 m/s with AeroDyn's fixed-induction end nodes; +6.7 %, +0.4 %, +3.9 %
+# before them: `rthm bem --openfast-curve`).
+@pytest.mark.parametrize("u, tol", [(8.0, 0.06), (11.4, 0.06), (18.0, 0.06)])
 def test_thrust_matches_openfast(curve, turbine, u, tol):
     op = operating_point(turbine, u)
     ref = _of(curve, "RtAeroFxh_kN", u) * 1e3
