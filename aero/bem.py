@@ -37,8 +37,9 @@ _MAXIT = 100
 _WARM_HALF_WIDTHS = (0.02, 0.1)
 # warm secant (the time-stepping fast path): at most this many residual evaluations after the one at the previous
 # step's root before the step falls back to the bracketed solve. Measured (benchmarks/bench_aero_step.py, 11.4 m/s):
-# ~3.9 per step besides that one in a 10 % Kaimal field; the tip node (r = 62.9999 m, F ~ 0.004, a residual far from
-# linear) can need ~9 after a large change of state (tests/test_aero_speed_equivalence.py, 15 m/s); 12 bounds it.
+# ~3.9 per step besides that one in a 10 % Kaimal field, 3-4 for the larger state changes of
+# tests/test_aero_speed_equivalence.py. Before the tip node got AeroDyn's fixed induction it was solved with
+# F ~ 0.004 and a residual far from linear and needed up to ~9; 12 bounds such elements.
 _SECANT_MAXIT = 12
 # the safeguard below (bisection) is applied from this secant iteration on: the first iterations of a warm step
 # converge superlinearly (measured), and the bracket is tracked from the start, so only its checks are deferred
