@@ -31,7 +31,7 @@ def main(argv=None) -> int:
     spec = sw.SweepSpec(wind_mps=(8.0, 11.4, 18.0), compensators=tuple(args.compensators), seeds=(1, 2),
                         base=base)
     out = {"runs": len(spec.runs()), "duration_full_s": args.duration, "compensators": list(args.compensators),
-           "cpu_count": os.cpu_count()}
+           "cpu_count": os.cpu_count(), "load_average_1min_at_start": os.getloadavg()[0]}
     metrics = {}
     with tempfile.TemporaryDirectory() as tmp:
         for workers in (1, args.workers):
@@ -47,6 +47,7 @@ def main(argv=None) -> int:
             out[f"test_status_{workers}_workers"] = counts
             if rep.failed:
                 out[f"errors_{workers}_workers"] = sorted({r["error"] for r in rep.rows if r["error"]})
+    out["load_average_1min_at_end"] = os.getloadavg()[0]  # other processes on the machine share its cores
     out["speedup"] = out["wall_1_workers_s"] / out[f"wall_{args.workers}_workers_s"]
     out["identical_metrics"] = metrics[1] == metrics[args.workers]
     print(json.dumps(out, indent=2))
