@@ -369,12 +369,18 @@ class RotorBEM:
             r_hi = np.where(p0 > 0.5 * np.pi, np.pi - _EPS, np.where(p0 > 0.0, 0.5 * np.pi, -_EPS))
             lo = np.empty_like(p0); hi = np.empty_like(p0); flo = np.empty_like(p0); fhi = np.empty_like(p0)
             bad = np.ones(p0.size, dtype=bool)
+            # Ning's rule picks the first interval (eps, pi/2] whenever it holds a sign change: an element whose
+            # previous root lay in another interval gets the full search (below), never a warm bracket there
+            first = (p0 > 0.0) & (p0 <= 0.5 * np.pi)
             for width in _WARM_HALF_WIDTHS:
-                if bad.all():
+                trial = bad & first
+                if not trial.any():
+                    break
+                if trial.all():
                     sub = slice(None)
                     csub = c
                 else:
-                    sub = np.nonzero(bad)[0]
+                    sub = np.nonzero(trial)[0]
                     csub = tuple(x[sub] for x in c)
                 l1 = np.clip(p0[sub] - width, r_lo[sub], r_hi[sub])
                 h1 = np.clip(p0[sub] + width, r_lo[sub], r_hi[sub])
@@ -538,7 +544,10 @@ class _FastKernel:
         if not (vxl.min() > 0.0 and vyl.min() > 0.0):
             return None
         p0 = phi_prev[lv]
-        if not (p0.min() > 0.0 and p0.max() < np.pi):
+        # only where every previous root lies in Ning's first interval (0, pi/2]: a cold solve takes that interval
+        # whenever it holds a sign change, so an element whose root lay elsewhere must search it again (the
+        # bracketed path does), or a warm start could keep it on a root the cold solve would not choose
+        if not (p0.min() > 0.0 and p0.max() <= 0.5 * np.pi):
             return None
         self.vx, self.vy = vxl, vyl
         self.theta_full = theta

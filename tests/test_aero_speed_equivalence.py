@@ -221,3 +221,22 @@ def test_turbulent_time_series_matches_reference_every_step(turbine, mean, ti, s
         t_ref, q_ref = _ref_loads_bisection(ref_rotor, vx, vy, theta, brackets)
         assert thrust == pytest.approx(t_ref, rel=REL) and torque == pytest.approx(q_ref, rel=REL)
         assert thrust == pytest.approx(t_br, rel=REL) and torque == pytest.approx(q_br, rel=REL)
+
+
+@pytest.mark.parametrize("stale_phi", [-1e-5, -0.3, 2.0])
+def test_a_previous_root_outside_the_first_interval_does_not_steer_the_warm_solve(turbine, stale_phi):
+    """Regression: an element whose previous root lay outside Ning's first interval (eps, pi/2] (e.g. a
+    spurious crossing at phi ~ -1e-5 next to the residual's pole at 0) was kept there by the warm brackets and
+    the warm secant, which the cold solve would never choose: the thrust ran 13 % low in a 380 s LC2 series and
+    jumped by 47 kN in one step when the element came back. The warm solve must equal the cold one."""
+    rotor = RotorBEM(turbine)
+    psi = rotor.blade_azimuths(0.3)
+    _, z = rotor.element_positions(psi)
+    vx, vy = rotor.inflow(11.4 * (z / turbine.hub_height_m) ** 0.2, 12.1 * math.pi / 30.0, psi)
+    cold = rotor.loads(vx, vy, 0.0, warm=False)
+    rotor.phi = rotor.phi.copy()
+    rotor.phi[16] = stale_phi
+    warm = rotor.loads(vx, vy, 0.0, warm=True)
+    assert warm[0] == pytest.approx(cold[0], rel=REL)
+    assert warm[1] == pytest.approx(cold[1], rel=REL)
+    np.testing.assert_allclose(warm[4], cold[4], atol=1e-9)
