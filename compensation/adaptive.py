@@ -48,6 +48,19 @@ def regression_rows(commands, measured, *, p: int, q: int, lead: int):
     return np.column_stack(cols), c[idx - d]
 
 
+def ls_extrapolation_coefficients(order: int, window: int, s: float) -> np.ndarray:
+    """Weights w_0..w_{W-1} with p(s) = sum_k w_k y(-k) for the least-squares polynomial of degree ``order``
+    through the ``window`` newest samples y(0), y(-1), ..., y(-(W-1)), evaluated s steps ahead (a
+    Savitzky-Golay-type extrapolator, Savitzky & Golay 1964). Exact on every polynomial of degree <= order;
+    with W = order + 1 it is the Lagrange extrapolation of Sec. 2.1, a longer window lowers the noise gain."""
+    if window < order + 1:
+        raise ValueError(f"predictor_window must be >= predictor_order + 1 = {order + 1}, got {window}")
+    nodes = -np.arange(window, dtype=float)
+    V = np.vander(nodes, order + 1, increasing=True)            # V[k, j] = t_k^j
+    v = float(s) ** np.arange(order + 1)
+    return v @ np.linalg.pinv(V)
+
+
 def _unpack(identification):
     try:
         cmd, meas = identification
@@ -103,18 +116,36 @@ class AdaptiveCompensator(Compensator):
 
     name = "adaptive"
     _check_stability_default = True
+    _past_output_default = "model"
+    _predictor_default = "ar"
 
     def __init__(self, dt: float, tau: float, *, p: int = 2, q: int = 3, forgetting: float = 0.999,
                  lead: int | None = None, predictor_order: int = 1, identification=None,
                  trace_factor: float | None = 100.0, stability_radius: float = 0.98,
-                 cond_max: float = 1e12, check_stability: bool | None = None, **limits):
+                 cond_max: float = 1e12, check_stability: bool | None = None,
+                 past_output: str | None = None, predictor_window: int | None = None,
+                 predictor: str | None = None, ar_order: int = 4, ar_forgetting: float = 0.9995,
+                 ar_warmup: int = 100, **limits):
         super().__init__(dt, tau, **limits)
+        po = self._past_output_default if past_output is None else past_output
+        if po not in ("model", "measured"):
+            raise ValueError(f"past_output must be 'model' or 'measured', got {past_output!r}")
+        self.past_output = po
         self.p = check_int("p", p, 1)
         self.q = check_int("q", q, 1)
         self.forgetting = check_range("forgetting (lambda)", forgetting, 0.9, 1.0)
         self._auto_lead = lead is None
         self.lead = max(1, int(math.floor(self.eta + 0.5))) if lead is None else check_int("lead", lead, 0)
         self.predictor_order = check_int("predictor_order", predictor_order, 0, 3)
+        predictor = self._predictor_default if predictor is None else predictor
+        if predictor not in ("lagrange", "ar"):
+            raise ValueError(f"predictor must be 'lagrange' or 'ar', got {predictor!r}")
+        self.predictor = predictor
+        self.ar_order = check_int("ar_order", ar_order, 1, 32)
+        self.ar_forgetting = check_range("ar_forgetting", ar_forgetting, 0.9, 1.0)
+        self.ar_warmup = check_int("ar_warmup", ar_warmup, 0)
+        self.predictor_window = (self.predictor_order + 1 if predictor_window is None
+                                 else check_int("predictor_window", predictor_window, self.predictor_order + 1, 200))
         self.trace_factor = check_positive("trace_factor", trace_factor, allow_none=True)
         self.stability_radius = check_range("stability_radius", stability_radius, 1e-6, 1.0)
         self.cond_max = check_positive("cond_max", cond_max)
@@ -122,24 +153,36 @@ class AdaptiveCompensator(Compensator):
         n = self.p + self.q
         self._ident = identification
         if self._auto_lead and identification is not None:
-            self.lead = self._choose_lead(identification)
+            # the model law (A4) handles unstable zeros itself (NPZ-ignore): d = floor(eta), the dead time
+            # that the record's transport delay guarantees; the literal law needs a stable fit (_choose_lead)
+            self.lead = (max(1, int(math.floor(self.eta))) if self.past_output == "model"
+                         else self._choose_lead(identification))
         d = self.lead
         r = self.predictor_order
         # predictor rows: E[s] gives f^_{i+1+s} from [f_{i+1}, f_i, ..., f_{i+1-r}] for s = 0..d
-        self._E = np.vstack([lagrange_extrapolation_coefficients(r, float(s)) for s in range(d + 1)])
+        W = self.predictor_window
+        if self.predictor == "ar":
+            W = max(W, self.ar_order + 2)
+        self._E = np.vstack([ls_extrapolation_coefficients(r, W, float(s)) for s in range(d + 1)])
         # the l-th measurement parameter (l = 1..q) looks at X_{i+d+2-l}: future (desired) if l <= d+1
         self._n_future = min(self.q, d + 1)
-        self._future_rows = self._E[[d + 1 - l for l in range(1, self._n_future + 1)]]
-        self._fir = np.empty(r + 1)
-        self._fallback = lagrange_extrapolation_coefficients(r, self.eta)   # Sec. 2.1 over the full eta
+        self._future_idx = np.array([d + 1 - l for l in range(1, self._n_future + 1)], dtype=int)
+        self._fir = np.empty(W)
+        self._fallback = np.zeros(W)
+        self._fallback[:r + 1] = lagrange_extrapolation_coefficients(r, self.eta)   # Sec. 2.1 over the full eta
         from scipy.signal import lfilter   # imported here, not on the first logged step of a real-time loop
 
         self._lfilter = lfilter
         self._theta0, self._P0, self._start_info = self._start(identification)
         self._rls = RecursiveLeastSquares(n, self.forgetting, theta0=self._theta0, P0=self._P0)
+        self._E_fixed = self._E.copy()
+        self._ar = RecursiveLeastSquares(self.ar_order, self.ar_forgetting, P0=1e6 * np.eye(self.ar_order),
+                                         trace_max=1e6 * self.ar_order)
+        self._ar_phi = np.empty(self.ar_order)
         self._C = np.empty(self.p + d + 1)   # c_i, c_{i-1}, ...   (commands sent)
         self._M = np.empty(max(self.q, 1))   # m_i, m_{i-1}, ...
-        self._D = np.empty(r + 1)            # f_{i+1}, f_i, ...
+        self._F = np.empty(max(self.q, 1))   # targets F_{i+1+d}, F_{i+d}, ... of the model law (A4)
+        self._D = np.empty(W)                # f_{i+1}, f_i, ...
         self._phi = np.empty(n)
         self._theta_good = np.empty(n)
         self.reset()
@@ -171,13 +214,15 @@ class AdaptiveCompensator(Compensator):
                 theta, _, _ = offline_start(Phi, Y, cond_max=self.cond_max)
             except ValueError:
                 continue
-            if schur_stable([-theta[j] for j in range(self.p)], self.stability_radius):
+            if self._model_ok(theta, lead=d):
                 return d
         return d0      # none stable: keep d0; the run-time check then falls back (flagged)
 
     def reset(self) -> None:
         if hasattr(self, "_rls"):
             self._rls.reset()
+            self._ar.reset()
+            self._E[:] = self._E_fixed
             self._set_trace_bound(self._P0)
         super().reset()
 
@@ -199,6 +244,7 @@ class AdaptiveCompensator(Compensator):
         self._n_fallback = 0
         self._C.fill(0.0)
         self._M.fill(0.0)
+        self._F.fill(0.0)
         self._D.fill(0.0)
 
     # -- one exchange -------------------------------------------------------------------------------
@@ -209,6 +255,7 @@ class AdaptiveCompensator(Compensator):
             # flat start: before the test the system rested at the first desired force
             C.fill(desired_next)
             M.fill(measured if measured_ok else desired_next)
+            self._F.fill(desired_next)    # at rest the model output equals its (flat) input
             D.fill(desired_next)
             if self._P0 is None:
                 # no identification: a loose start, as weak as one sample of 1 % of this magnitude
@@ -224,6 +271,8 @@ class AdaptiveCompensator(Compensator):
             M[0] = measured
             D[1:] = D[:-1]
             D[0] = desired_next
+        if self.predictor == "ar":
+            self._ar_predictor(D)
         self._n_valid_m = self._n_valid_m + 1 if measured_ok else 0
         # RLS update (7)-(8) on the row that m_i completes: y = c_{i-d}, phi = [c_{i-d-1..i-d-p}, m_i..m_{i-q+1}]
         if self._n_seen > d + p and self._n_valid_m >= q:
@@ -233,6 +282,12 @@ class AdaptiveCompensator(Compensator):
             self._rls.update(phi, C[d])
         theta = self._rls.theta
         self._flag_unstable = False
+        if self.past_output == "model":
+            self._n_seen += 1
+            F = self._F
+            F[1:] = F[:-1]
+            F[0] = float(self._E[d] @ D)      # new target: the desired force predicted d steps beyond f_{i+1}
+            return self._model_law(theta)
         if self.check_stability:
             if self._mark_if_stable(theta):
                 th = theta
@@ -251,15 +306,76 @@ class AdaptiveCompensator(Compensator):
         # command law (A2) / (16)
         c = float(np.dot(th[:p], C[:p]))
         nf = self._n_future
-        np.dot(th[p:p + nf], self._future_rows, out=self._fir)
+        np.dot(th[p:p + nf], self._E[self._future_idx], out=self._fir)
         c += float(np.dot(self._fir, D))
         if q > nf:
             c += float(np.dot(th[p + nf:], M[:q - nf]))
         return c
 
+    def _ar_predictor(self, D) -> None:
+        """Wiener-type predictor (A5): an AR model of the desired force's increments, fitted online by RLS,
+        iterated over the d steps beyond f_{i+1}; stored as rows of _E (linear in the buffer D)."""
+        n, d = self.ar_order, self.lead
+        if self._n_seen > n + 1:
+            phi = self._ar_phi
+            phi[:] = D[1:n + 1] - D[2:n + 2]
+            self._ar.update(phi, D[0] - D[1])
+        if self._n_seen < self.ar_warmup:
+            return                                   # keep the fixed (Lagrange) rows until the AR has data
+        a = self._ar.theta
+        # accept only an AR model whose increment recursion is stable (else keep the previous rows)
+        if not schur_stable([-float(x) for x in a], self.stability_radius):
+            return
+        W = D.size
+        eye = np.eye(W)
+        inc = [eye[j] - eye[j + 1] for j in range(n)]   # increments f_{i+1-j} - f_{i-j} as rows over D
+        E = self._E
+        E[0] = eye[0]
+        for s_ in range(1, d + 1):
+            new = sum(a[l] * inc[l] for l in range(n))
+            E[s_] = E[s_ - 1] + new
+            inc = [new] + inc[:-1]
+
+    def _command_polynomial(self, theta):
+        """C(q^-1) = 1 - sum th_c^j q^-j of the recursion, with NPZ-ignore where it has zeros at or beyond
+        the stability radius: each such factor (1 - r q^-1) is replaced by its DC value (1 - r)
+        (Butterworth, Pao & Abramovitch 2012, Mechatronics 22:577, "NPZ-Ignore"). Returns (coefficients,
+        replaced) with coefficients[0] != 0."""
+        p = self.p
+        cpoly = np.empty(p + 1)
+        cpoly[0] = 1.0
+        cpoly[1:] = -theta[:p]
+        if not self.check_stability or schur_stable(cpoly[1:], self.stability_radius):
+            return cpoly, False
+        r = np.roots(cpoly)
+        bad = np.abs(r) >= self.stability_radius
+        gain = float(np.real(np.prod(1.0 - r[bad])))
+        return gain * np.atleast_1d(np.real(np.poly(r[~bad]))), True
+
+    def _model_law(self, th) -> float:
+        """(A4): c_{i+1} = [sum_l th_m^l F_{i+d+2-l} - sum_{j>=1} C_j c_{i+1-j}] / C_0 with the targets F, the
+        predicted desired forces, each set when its command was computed (= the model's own output y^
+        while no limit clips the command): a feedforward filter M(q^-1)/C(q^-1) of the targets, stable
+        whenever C is (NPZ-ignore makes it so); no measured force enters the command."""
+        C, F, p, q = self._C, self._F, self.p, self.q
+        cpoly, replaced = self._command_polynomial(th)
+        self._flag_unstable = replaced
+        if replaced:
+            self._n_unstable += 1
+        k = cpoly.size - 1
+        c = float(np.dot(th[p:p + q], F[:q])) - float(np.dot(cpoly[1:], C[:k]))
+        return c / float(cpoly[0])
+
+    def _model_ok(self, theta, lead: int | None = None) -> bool:
+        """Command polynomial z^p - th_c^1 z^(p-1) - ... - th_c^p inside the stability radius (a stable
+        recursion (A2)) and, where (A3) simulates the model's output, the output polynomial
+        th_m^1 z^(q-1) + ... + th_m^q too (a stable forward model)."""
+        if not schur_stable([-theta[j] for j in range(self.p)], self.stability_radius):
+            return False
+        return True
+
     def _mark_if_stable(self, theta) -> bool:
-        # command polynomial z^p - th_c^1 z^(p-1) - ... - th_c^p
-        if schur_stable([-theta[j] for j in range(self.p)], self.stability_radius):
+        if self._model_ok(theta):
             self._theta_good[:] = theta
             self._have_good = True
             return True
@@ -312,7 +428,7 @@ class AdaptiveCompensator(Compensator):
         if not schur_stable([-th[j] for j in range(p)], 1.0):
             ng = math.inf
         else:
-            fir = th[p:p + nf] @ self._future_rows
+            fir = th[p:p + nf] @ self._E[self._future_idx]
             x = np.zeros(n_impulse)
             x[0] = 1.0
             h = self._lfilter(fir, np.concatenate(([1.0], -th[:p])), x)
@@ -327,6 +443,8 @@ class PaperAdaptiveCompensator(AdaptiveCompensator):
 
     name = "adaptive-paper"
     _check_stability_default = False
+    _past_output_default = "measured"
+    _predictor_default = "lagrange"
 
     def __init__(self, dt: float, tau: float, *, p: int = 2, q: int = 3, forgetting: float = 0.999,
                  identification=None, trace_factor: float | None = None, **kw):

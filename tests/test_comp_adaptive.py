@@ -166,22 +166,33 @@ def test_covariance_bound_under_no_excitation():
     assert peak["free"] > 100 * bound          # unguarded: grows ~0.95^-k in the unexcited directions
 
 
-def test_unstable_inverse_falls_back_and_auto_lead_avoids_it():
+def test_unstable_inverse_is_made_stable_by_npz_ignore_and_literal_law_falls_back():
     # 2.7 steps: m = 0.3 c_{k-2} + 0.7 c_{k-3}; with lead 2 the exact inverse has its root at -7/3
     ls = LoadingSystem(DT, 0.027)
     ident = identification(ls)
     desired = band_limited(3000, 0.5, 7, mean=7e5, std=1e5)
-    forced = make_compensator("adaptive", dt=DT, tau=0.027, identification=ident, lead=2)
+    none = max_ec_error(run(make_compensator("none", dt=DT, tau=0.027), ls, desired)[1], desired)
+    # the model law (A4): the zero at -7/3 is replaced by its DC gain (NPZ-ignore), flagged every step
+    ls.reset()
+    auto = make_compensator("adaptive", dt=DT, tau=0.027, identification=ident)
+    cs, fa = run(auto, ls, desired)
+    assert auto.lead == 2 and auto.estimates["n_unstable"] == desired.size
+    assert np.all(np.isfinite(cs)) and np.max(np.abs(cs)) < 2 * desired.max()
+    assert max_ec_error(fa, desired) < 0.5 * none      # measured 0.34 (the 0.7-step remainder is uncompensated)
+    # the literal measured-feedback law (A2) with lead 2 falls back to the last stable parameters ...
+    ls.reset()
+    forced = make_compensator("adaptive", dt=DT, tau=0.027, identification=ident, lead=2, past_output="measured",
+                              predictor="lagrange")
     cs, fa = run(forced, ls, desired)
     assert forced.estimates["n_unstable"] > 0
     assert np.all(np.isfinite(cs)) and np.max(np.abs(cs)) < 2 * desired.max()   # bounded: fell back
+    # ... and its auto lead avoids the unstable fit
     ls.reset()
-    auto = make_compensator("adaptive", dt=DT, tau=0.027, identification=ident)
-    _, fa_auto = run(auto, ls, desired)
-    assert auto.lead > 2 and auto.estimates["n_unstable"] == 0     # measured: lead 5 with p=2, q=3
-    ls.reset()
-    none = max_ec_error(run(make_compensator("none", dt=DT, tau=0.027), ls, desired)[1], desired)
-    assert max_ec_error(fa_auto, desired) < 0.5 * none      # measured 0.33 (no better than poly2 here)
+    old = make_compensator("adaptive", dt=DT, tau=0.027, identification=ident, past_output="measured",
+                           predictor="lagrange")
+    _, fa_old = run(old, ls, desired)
+    assert old.lead > 2 and old.estimates["n_unstable"] == 0     # measured: lead 5 with p=2, q=3
+    assert max_ec_error(fa_old, desired) < 0.5 * none      # measured 0.33
 
 
 def test_ill_conditioned_start_from_a_single_sine_is_flagged_and_safe():
