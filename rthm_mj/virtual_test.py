@@ -127,12 +127,22 @@ def run_reference(cfg: TestConfig, wind=None, *, sink=None) -> RunRecord:
     wind = make_wind(cfg) if wind is None else wind
     rotor = make_rotor(cfg, wind)
     f0 = rotor.initial_thrust_N / SCALE.factor("force")
-    phys = make_physical(cfg, make_tower(cfg, cfg.reference_tower, with_loading=False), noisy=False)
+    tower = make_tower(cfg, cfg.reference_tower, with_loading=False)
+    phys = make_physical(cfg, tower, noisy=False)
     phys.reset(preload_N=f0)
-    meta = {"run": "reference", "tower": cfg.reference_tower}
+    meta = {"run": "reference", "tower": cfg.reference_tower, "tower_f1_model_hz": tower_f1_hz(tower)}
     return run_loop(phys, rotor, n_exchanges(cfg), scale=SCALE, compensator=None, run_name="reference",
                     sink=sink, meta=meta, initial_force_N=f0,
                     limits=_limits(cfg))
+
+
+def tower_f1_hz(tower_model) -> float:
+    """First fore-aft frequency (Hz, model scale) of the model as built (with the loading hardware if attached)."""
+    if not tower_model.attached:
+        return float(tower_model.tuning.f1_tuned_hz)
+    from rthm_mj.tower.modal import modal_analysis
+
+    return float(modal_analysis(tower_model.model).f_fa_hz[0])
 
 
 def _limits(cfg: TestConfig) -> SafetyLimits:
@@ -145,12 +155,14 @@ def run_test(cfg: TestConfig, *, sink=None, reference: RunRecord | None = None, 
     wind = make_wind(cfg) if wind is None else wind
     rotor = make_rotor(cfg, wind)
     f0 = rotor.initial_thrust_N / SCALE.factor("force")
-    phys = make_physical(cfg, make_tower(cfg, cfg.tower, with_loading=True), noisy=True)
+    tower = make_tower(cfg, cfg.tower, with_loading=True)
+    phys = make_physical(cfg, tower, noisy=True)
     ident = identify_loading_system(phys, offset_N=f0, excitation_s=cfg.identification_s, seed=cfg.seed)
     comp = make_compensator(cfg, ident)
     phys.reset(preload_N=f0)
     comp.reset()
-    meta = {"run": "test", "tower": cfg.tower, "compensator": cfg.compensator}
+    meta = {"run": "test", "tower": cfg.tower, "compensator": cfg.compensator,
+            "tower_f1_model_hz": tower_f1_hz(tower)}
     test = run_loop(phys, rotor, n_exchanges(cfg), scale=SCALE, compensator=comp, run_name="test", sink=sink,
                     meta=meta, initial_force_N=f0, limits=_limits(cfg))
     if reference is None:

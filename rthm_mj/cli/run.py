@@ -22,6 +22,9 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int_in("--seed", 0), default=None, help="wind and noise seed")
     p.add_argument("--out", metavar="DIR", help="write time series, metrics.json and figures here")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    from viz.cli_args import add_rerun_argument
+
+    add_rerun_argument(p)
     p.set_defaults(func=run)
 
 
@@ -43,7 +46,7 @@ def build_config(args):
 def format_metrics(summary: dict) -> str:
     lines = [
         f"{summary['load_case']}  compensator {summary['compensator']}  status: {summary['status']}",
-        f"identified loop delay {summary['identified_delay_ms']:.1f} ms (model scale)",
+        f"identified loop delay {summary['delay_ms']:.1f} ms (model scale)",
         f"{'object':<24}{'J1 (%)':>9}{'J2 (%)':>9}{'J3 (%)':>9}{'delay (ms)':>12}",
     ]
     for key, label in (("rot_thrust", "RotThrust"), ("tower_top_displacement", "Tower-top displacement")):
@@ -56,17 +59,33 @@ def format_metrics(summary: dict) -> str:
 
 
 def run(args) -> int:
+    import sys
+
     from rthm_mj.virtual_test import run_test
 
     cfg = build_config(args)
-    result = run_test(cfg)
+    sink = None
+    if args.rerun:
+        from viz.rerun_sink import sink_from_args
+
+        sink = sink_from_args(args.rerun)
+    try:
+        result = run_test(cfg, sink=sink)
+    finally:
+        if sink is not None:
+            sink.close()
     if args.out:
+        from viz.figures import write_run_figures
+
         result.write(args.out)
+        write_run_figures(result, args.out)
     summary = result.summary()
     if args.json:
         print_json(summary)
     else:
         print(format_metrics(summary))
         if args.out:
-            print(f"wrote {args.out}")
+            print(f"wrote {args.out}: test.tsv, reference.tsv, metrics.json, figures (PNG)")
+    if sink is not None and sink.mode == "serve" and sys.stdin.isatty():
+        input("serving the recording to rerun viewers; press Enter to stop ")
     return 0 if result.status == "completed" else 3

@@ -1,0 +1,81 @@
+"""`rthm run`, `rthm table`: JSON keys, determinism, bad input, config files, outputs."""
+
+import json
+
+import pytest
+
+from rthm_mj.cli import main
+
+
+def _json(capsys, argv):
+    rc = main(argv)
+    out = json.loads(capsys.readouterr().out)
+    return rc, out
+
+
+def test_run_json_keys_and_determinism(capsys):
+    argv = ["run", "--lc", "2", "--compensator", "none", "--duration", "40", "--json"]
+    rc, a = _json(capsys, argv)
+    assert rc == 0 and a["status"] == "completed"
+    for obj in ("rot_thrust", "tower_top_displacement"):
+        assert set(a[obj]) >= {"J1_percent", "J2_percent", "J3_percent", "delay_ms"}
+    assert {"delay_ms", "wall_s", "model_time_s"} <= set(a)
+    assert a["model_time_s"] == pytest.approx(40 / 90**0.5, abs=0.011)
+    # same configuration and seed -> identical metrics (wall time aside)
+    _, b = _json(capsys, argv)
+    for obj in ("rot_thrust", "tower_top_displacement"):
+        assert a[obj] == b[obj]
+    # another seed -> another wind -> other metrics
+    _, c = _json(capsys, argv + ["--seed", "7"])
+    assert c["rot_thrust"] != a["rot_thrust"]
+
+
+def test_uncompensated_test_lags_the_reference(capsys):
+    _, a = _json(capsys, ["run", "--lc", "1", "--compensator", "none", "--duration", "60", "--json"])
+    # without compensation the measured force lags the reference by about the compensator delay tau
+    # (identified loop delay minus one exchange step: ~12 ms); the closed loop moves it by a few ms
+    assert 6.0 < a["rot_thrust"]["delay_ms"] < 16.0
+    assert a["delay_ms"] == pytest.approx(22.0, abs=2.0)  # paper Fig. 2, with the default noise
+
+
+def test_run_from_config_file_and_outputs(tmp_path, capsys):
+    cfg = tmp_path / "case.toml"
+    cfg.write_text('lc = 3\nduration_full_s = 30.0\nseed = 4\n[compensator]\nname = "poly2"\n')
+    out = tmp_path / "out"
+    rc, a = _json(capsys, ["run", "--config", str(cfg), "--out", str(out), "--json"])
+    assert rc == 0
+    assert a["load_case"] == "LC3" and a["compensator"] == "poly2" and a["config"]["pitch_control"] is False
+    for name in ("test.tsv", "reference.tsv", "metrics.json", "thrust.png", "forces.png", "tower_top.png"):
+        assert (out / name).is_file(), name
+    saved = json.loads((out / "metrics.json").read_text())
+    assert saved["rot_thrust"] == a["rot_thrust"]
+
+
+@pytest.mark.parametrize("argv, text", [
+    (["run", "--lc", "7"], "--lc"),
+    (["run", "--duration", "-5"], "--duration"),
+    (["run", "--compensator", "magic"], "--compensator"),
+])
+def test_bad_arguments_exit_2(capsys, argv, text):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert text in capsys.readouterr().err
+
+
+def test_bad_config_is_one_error_line(tmp_path, capsys):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text("ti_percent = 150\n")
+    assert main(["run", "--config", str(cfg)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "ti_percent must be in" in err[0] and "Traceback" not in err[0]
+    assert main(["run", "--config", str(tmp_path / "missing.toml")]) == 2
+    assert "config file not found" in capsys.readouterr().err
+
+
+def test_table_layout_with_paper_values(capsys):
+    rc = main(["table", "--lc", "1", "--duration", "30"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "RotThrust" in out and "Tower top displacement" in out and "Test-Adaptive" in out
+    assert "4.68" in out and "12.88" in out  # the paper's LC1 values printed beside ours
