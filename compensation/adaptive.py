@@ -419,12 +419,23 @@ class AdaptiveCompensator(Compensator):
 
     def _noise_gain(self, n_impulse: int = 512, refresh: int = 50) -> float:
         """2-norm of the impulse response from white noise on the desired force to the command,
-        with the current parameters (FIR part of (A2) through 1/C(z)); inf if C(z) is unstable.
+        with the current parameters (FIR part of (A2) or (A4) through 1/C(z)); inf if C(z) is unstable.
         Cached and refreshed every ``refresh`` exchanges (the hybrid loop logs estimates every step)."""
         if self._ng_at is not None and self._n_calls - self._ng_at < refresh:
             return self._ng
         th = self._rls.theta
         p, nf = self.p, self._n_future
+        if self.past_output == "model":
+            # (A4): targets F = E[d] . f, command = M(q^-1) F through 1/C(q^-1) (after NPZ-ignore)
+            cpoly, _ = self._command_polynomial(th)
+            if schur_stable(cpoly[1:] / cpoly[0], 1.0):
+                x = np.zeros(n_impulse)
+                x[0] = 1.0
+                ng = noise_gain(self._lfilter(np.convolve(th[p:p + self.q], self._E[self.lead]), cpoly, x))
+            else:
+                ng = math.inf
+            self._ng, self._ng_at = ng, self._n_calls
+            return ng
         if not schur_stable([-th[j] for j in range(p)], 1.0):
             ng = math.inf
         else:
