@@ -47,7 +47,27 @@ def _register_compensators(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="write time histories (.npz), the JSON summary and the figures (PNG) here")
+    from viz.cli_args import add_rerun_argument
+
+    add_rerun_argument(p)
     p.set_defaults(func=run_compensators)
+
+
+def _streamer(sink, chunk: int = 2000):
+    """Stream each algorithm's series to rerun as it finishes, in chunks (``send_columns``). The study is full
+    scale: both timelines carry full-scale time and the forces are full-scale N."""
+    from rthm_mj.result import RunRecord
+
+    def on_algorithm(name, t, desired, run):
+        applied = run["applied"]
+        n = min(t.size, applied.size)
+        rec = RunRecord({"Time_[s]": t[:n], "TimeFull_[s]": t[:n], "FDes_[N]": desired[:n],
+                         "FCmd_[N]": run["command"][:n], "FMeas_[N]": applied[:n],
+                         "Ec_[-]": applied[:n] / desired[:n]}, {"run": name, "scale": "full"})
+        for a in range(0, n, chunk):
+            sink.chunk(name, rec, a, min(n, a + chunk))
+
+    return on_algorithm
 
 
 STUDIES = {"compensators": _register_compensators}
@@ -73,7 +93,16 @@ def run_compensators(args: argparse.Namespace) -> int:
         lag_s=args.lag_ms / 1e3, warmup_s=args.warmup, source=args.source, wind_dt_s=args.wind_dt,
         algorithms=algorithms, adaptive_predictor_order=args.adaptive_predictor_order,
     )
-    result = run_study(settings)
+    sink = None
+    if args.rerun:
+        from viz.rerun_sink import sink_from_args
+
+        sink = sink_from_args(args.rerun)
+    try:
+        result = run_study(settings, on_algorithm=None if sink is None else _streamer(sink))
+    finally:
+        if sink is not None:
+            sink.close()
     report = summary(result)
     if args.out:
         report["files"] = [str(p) for p in write_outputs(result, args.out)]

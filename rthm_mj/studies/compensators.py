@@ -214,7 +214,9 @@ class StudyResult:
     meta: dict = field(default_factory=dict)
 
 
-def run_study(s: StudySettings) -> StudyResult:
+def run_study(s: StudySettings, on_algorithm=None) -> StudyResult:
+    """Run every algorithm of ``s``; ``on_algorithm(name, time_s, desired_N, run)`` is called as each one
+    finishes (e.g. to stream it), with ``run`` the dict of its series (``command``, ``applied``, ...)."""
     seed = s.effective_seed
     seeds = _streams(seed)
     clean, source_info = desired_thrust(s.lc, s.duration_s, s.dt_s, seed, s.source, s.wind_dt_s)
@@ -231,6 +233,8 @@ def run_study(s: StudySettings) -> StudyResult:
             params["predictor_order"] = s.adaptive_predictor_order
         r = run_one(name, s, fed, clean, ident, seeds, **params)
         runs[name] = r
+        if on_algorithm is not None:
+            on_algorithm(name, np.arange(clean.size) * s.dt_s, clean, r)
         est = r["estimates"]
         entry = {"diverged": r["diverged_at"] is not None}
         if entry["diverged"]:
