@@ -10,13 +10,16 @@ measurement it is regressed against) and in the guards:
 * ``adaptive`` (:class:`AdaptiveCompensator`, the default): the delay-aligned form. With d ~ eta the
   model is
       c_{i-d} = sum_{j=1..p} th_c^j c_{i-d-j} + sum_{l=1..q} th_m^l m_{i+1-l}                  (A1)
-  (the inverse of an ARX loading model with a d-step dead time), updated by RLS when m_i arrives, and
-  the command law shifts it d+1 steps ahead,
-      c_{i+1} = sum_j th_c^j c_{i+1-j} + sum_l th_m^l X_{i+d+2-l},                           (A2)
-  X_t = f_t (t = i+1, the new desired force), f^_t (t > i+1: desired force extrapolated by a
-  low-order Lagrange polynomial), m_t (t <= i: already measured). (A2) is a recursion in c, stable
-  only if the roots of z^p - th_c^1 z^(p-1) - ... - th_c^p lie inside the unit circle; the root
-  radius is checked every step and the last parameters that passed are used if it fails.
+  (the inverse of an ARX loading model with a d-step dead time, C(q^-1) c_{i-d} = M(q^-1) m_i), updated by
+  RLS (7)-(8) when m_i arrives and started offline by (9)-(11). The command law (``past_output="model"``)
+  makes the *model's* output d+1 steps ahead equal the predicted desired force:
+      C(q^-1) c_{i+1} = M(q^-1) F_{i+1+d},   F_{i+1+d} = f^_{i+1+d}  (older F: the earlier targets)   (A3-A4)
+  a feedforward filter M/C of the targets, in which no measured force appears; zeros of the identified
+  model outside the stability radius are replaced by their DC gain (NPZ-ignore). f^ comes from an online AR
+  model of the desired force's increments (``predictor="ar"``) or a Lagrange/least-squares polynomial.
+  ``past_output="measured"`` is the law first built, (A2): X_t = f_{i+1}, f^_t, and the measured m_t
+  (t <= i) in place of the outputs; in a closed loop with d = 1, q = 3 it has the unstable root
+  z = -th_m^2/th_m^1 (1.72 on the MuJoCo tower), which the check of C alone does not see.
 See docs/compensators.md for the derivation.
 """
 
@@ -100,10 +103,12 @@ class AdaptiveCompensator(Compensator):
     lead : d, whole steps between a command and the measurement regressed on it. Default: with
         identification data, chosen from them (see ``_choose_lead``); without, the integer nearest eta,
         at least 1 (floor(eta) = 2 at eta = 2.2).
-    predictor_order : degree of the Lagrange extrapolation of the desired force over the d steps
-        beyond f(i+1) that (A2) needs (0..3). Default 1: over d = 2 steps its noise gain is 3.6 against
-        10.4 for degree 2, and the rotor thrust in Kaimal turbulence is rough at the exchange rate
-        (docs/compensators.md gives the measured trade-off).
+    predictor_order : degree of the polynomial extrapolation of the desired force over the d steps
+        beyond f(i+1) (0..3; default 1), used by ``predictor="lagrange"`` and during the AR warm-up.
+    predictor_window : samples of the least-squares polynomial fit (default predictor_order + 1: Lagrange).
+    predictor : "ar" (default for ``adaptive``): AR model of order ``ar_order`` of the desired force's
+        increments, fitted online by RLS with ``ar_forgetting`` after ``ar_warmup`` exchanges; "lagrange".
+    past_output : "model" (default): command law (A4); "measured": the measured-feedback law (A2).
     identification : (command_history, measured_history) of an offline test for the start (9)-(11).
         Without it the start is a pure d-step delay with a loose covariance (flagged).
     trace_factor : trace(P) bound = trace_factor * max(1, (1 - lambda) L) * trace(P0), L the number of

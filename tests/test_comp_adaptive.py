@@ -244,7 +244,9 @@ def test_literal_paper_form_works_when_the_delay_is_below_half_a_step():
     (dict(forgetting=1.01), "lambda"), (dict(lead=-1), "lead"), (dict(predictor_order=4), "predictor_order"),
     (dict(dt=0.0), "dt"), (dict(tau=-0.01), "tau"), (dict(stability_radius=1.5), "stability_radius"),
     (dict(identification=(np.ones(10), np.ones(9))), "differ"), (dict(identification=np.ones(3)), "pair"),
-    (dict(trace_factor=0.0), "trace_factor"),
+    (dict(trace_factor=0.0), "trace_factor"), (dict(past_output="raw"), "past_output"),
+    (dict(predictor="wiener"), "predictor must"), (dict(ar_order=0), "ar_order"),
+    (dict(ar_forgetting=0.5), "ar_forgetting"), (dict(predictor_window=1), "predictor_window"),
 ])
 def test_rejects_bad_parameters(kw, match):
     args = dict(dt=DT, tau=TAU)
@@ -285,3 +287,56 @@ def test_reset_reproduces_the_run_and_estimate_keys_are_stable(name):
         ls.reset()
         second, _ = run(comp, ls, desired)
     np.testing.assert_array_equal(first, second)
+
+
+# -- the model law (A4), NPZ-ignore and the predictors (docs/compensators.md, Section 4) ----------------------
+def test_least_squares_extrapolator_is_lagrange_for_the_minimal_window_and_exact_on_its_degree():
+    from compensation.adaptive import ls_extrapolation_coefficients
+    from compensation.polynomial import lagrange_extrapolation_coefficients
+
+    for r in range(4):
+        for s in (0.0, 1.0, 2.2):
+            np.testing.assert_allclose(ls_extrapolation_coefficients(r, r + 1, s),
+                                       lagrange_extrapolation_coefficients(r, s), atol=1e-9)
+            w = ls_extrapolation_coefficients(r, r + 6, s)
+            y = np.polynomial.polynomial.polyval(-np.arange(r + 6.0), [0.3, -1.1, 0.7, 0.2][:r + 1])
+            assert float(w @ y) == pytest.approx(np.polynomial.polynomial.polyval(s, [0.3, -1.1, 0.7, 0.2][:r + 1]),
+                                                 abs=1e-9)       # exact on degree r (round-off only)
+
+
+def test_model_law_with_the_exact_model_makes_the_output_equal_the_target():
+    # m_k = 0.8 c_{k-2} + 0.2 c_{k-3}: exact inverse p = q = 1, lead 2. (A4): c_{i+1} = -0.25 c_i + 1.25 F_{i+3},
+    # so m_{i+3} = F_{i+3}; on a ramp the linear predictor is exact, F = f, hence m = f exactly.
+    ls = LoadingSystem(DT, TAU)
+    ident = identification(ls)
+    comp = make_compensator("adaptive", dt=DT, tau=TAU, identification=ident, p=1, q=1, lead=2,
+                            predictor="lagrange", predictor_order=1)
+    desired = 7e5 + 2e5 * np.arange(800) * DT
+    _, fa = run(comp, ls, desired)
+    np.testing.assert_allclose(fa[10:], desired[10:], rtol=1e-9)   # noise-free exact model: round-off only
+
+
+def test_npz_ignore_keeps_the_dc_gain_and_moves_every_zero_inside():
+    comp = make_compensator("adaptive", dt=DT, tau=TAU, p=2, q=1)
+    theta = np.array([-2.5, -1.0, 1.0])          # C(z) = z^2 + 2.5 z + 1 = (z + 2)(z + 0.5)
+    cpoly, replaced = comp._command_polynomial(theta)
+    assert replaced
+    assert float(np.sum(cpoly)) == pytest.approx(1 + 2.5 + 1.0, rel=1e-12)      # C(1) unchanged
+    assert np.all(np.abs(np.roots(cpoly)) < comp.stability_radius)
+    np.testing.assert_allclose(np.roots(cpoly), [-0.5], atol=1e-12)                # the stable zero kept
+
+
+def test_ar_predictor_learns_the_increment_model_of_the_desired_force():
+    # desired-force increments from a known AR(2): the predictor's RLS must find its coefficients
+    a = np.array([0.45, -0.25])
+    rng = np.random.default_rng(21)
+    inc = np.zeros(8000)
+    e = rng.standard_normal(8000)
+    for k in range(2, inc.size):
+        inc[k] = a[0] * inc[k - 1] + a[1] * inc[k - 2] + e[k]
+    desired = 7e5 + 1e3 * np.cumsum(inc)
+    comp = make_compensator("adaptive", dt=DT, tau=TAU, ar_order=2, ar_forgetting=1.0)
+    ls = LoadingSystem(DT, TAU)
+    run(comp, ls, desired)
+    # standard error of each coefficient ~ 1/sqrt(8000) = 0.011; 0.05 is > 4 standard errors
+    np.testing.assert_allclose(comp._ar.theta, a, atol=0.05)
