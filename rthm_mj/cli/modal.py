@@ -91,7 +91,7 @@ _TABLE = (
     ("hinge armature", "joint_armature_kgm2", "kg m^2", 3),
     ("omega_max * dt", "omega_max_dt", "", 3),
     ("loop delay at 2 Hz, continuous", "loop_delay_2hz_ms", "ms", 2),
-    ("loop delay at 2 Hz, 0.01 s exchange", "loop_delay_exchange_2hz_ms", "ms", 2),
+    ("loop delay 2 Hz, 0.01 s exchange", "loop_delay_exchange_2hz_ms", "ms", 2),
 )
 
 
