@@ -184,6 +184,9 @@ class AdaptiveCompensator(Compensator):
         self._ar = RecursiveLeastSquares(self.ar_order, self.ar_forgetting, P0=1e6 * np.eye(self.ar_order),
                                          trace_max=1e6 * self.ar_order)
         self._ar_phi = np.empty(self.ar_order)
+        eye = np.eye(W)
+        self._ar_inc0 = eye[:self.ar_order] - eye[1:self.ar_order + 1]
+        self._ar_inc = np.empty_like(self._ar_inc0)
         self._C = np.empty(self.p + d + 1)   # c_i, c_{i-1}, ...   (commands sent)
         self._M = np.empty(max(self.q, 1))   # m_i, m_{i-1}, ...
         self._F = np.empty(max(self.q, 1))   # targets F_{i+1+d}, F_{i+d}, ... of the model law (A4)
@@ -331,15 +334,16 @@ class AdaptiveCompensator(Compensator):
         # accept only an AR model whose increment recursion is stable (else keep the previous rows)
         if not schur_stable([-float(x) for x in a], self.stability_radius):
             return
-        W = D.size
-        eye = np.eye(W)
-        inc = [eye[j] - eye[j + 1] for j in range(n)]   # increments f_{i+1-j} - f_{i-j} as rows over D
+        inc = self._ar_inc
+        inc[:] = self._ar_inc0           # increments f_{i+1-j} - f_{i-j} (j = 0..n-1) as rows over D
         E = self._E
-        E[0] = eye[0]
+        E[0] = 0.0
+        E[0, 0] = 1.0
         for s_ in range(1, d + 1):
-            new = sum(a[l] * inc[l] for l in range(n))
+            new = a @ inc
             E[s_] = E[s_ - 1] + new
-            inc = [new] + inc[:-1]
+            inc[1:] = inc[:-1]
+            inc[0] = new
 
     def _command_polynomial(self, theta):
         """C(q^-1) = 1 - sum th_c^j q^-j of the recursion, with NPZ-ignore where it has zeros at or beyond
