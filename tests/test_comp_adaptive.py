@@ -340,3 +340,24 @@ def test_ar_predictor_learns_the_increment_model_of_the_desired_force():
     run(comp, ls, desired)
     # standard error of each coefficient ~ 1/sqrt(8000) = 0.011; 0.05 is > 4 standard errors
     np.testing.assert_allclose(comp._ar.theta, a, atol=0.05)
+
+
+def test_start_from_a_preload_is_bumpless():
+    # the hybrid loop preloads the tower with f0 ~ 0.9 N and resets the compensator; the first call gets
+    # desired ~ f0 and measured ~ f0. With the flat start (history = f0) and an identified model of unit DC
+    # gain, a constant desired force must give a constant command: no start-up kick.
+    f0 = 0.9
+    ls = LoadingSystem(DT, TAU)
+    c = band_limited(3000, 5.0, 13, mean=f0, std=0.2)
+    m = np.array([ls.step(v) for v in c])
+    comp = make_compensator("adaptive", dt=DT, tau=TAU, identification=(c, m))
+    ls.reset()
+    for _ in range(10):                     # the loading system at rest at the preload
+        meas = ls.step(f0)
+    cmds = []
+    for _ in range(300):
+        cmds.append(comp.command(f0, meas))
+        meas = ls.step(cmds[-1])
+    # noise-free exact data: the offline fit reproduces unit DC gain to round-off; 1e-6 N is loose
+    np.testing.assert_allclose(cmds, f0, atol=1e-6)
+    assert abs(meas - f0) < 1e-6
