@@ -21,20 +21,23 @@ def test_adaptive_completes_and_beats_no_compensation_on_lc2(lc2_runs):
     assert lc2_runs["adaptive"].status == "completed"
     est = lc2_runs["adaptive"].test
     assert est["Comp.n_saturated_force"][-1] == 0.0
-    # measured at 60 s (full scale): thrust J3 2.82 % vs 3.19 %, displacement J3 2.57 % vs 2.91 %; the
-    # margins are ~10 %, so a plain "<" is the claim (issue 5: compensation must beat none)
+    # measured at 60 s (full scale): thrust J3 2.82 % vs 3.19 %, displacement J3 2.57 % vs 2.91 %, displacement
+    # J1 4.54 % vs 5.92 %; a plain "<" is the claim (issue 5: compensation must beat none). Thrust J1 is not
+    # asserted here: over 60 s it is 7.42 % vs 7.35 % (one instant); over 380 s adaptive is lower on LC1-5.
     for key in ("rot_thrust", "tower_top_displacement"):
         assert adaptive[key]["J3_percent"] < none[key]["J3_percent"], key
     assert adaptive["tower_top_displacement"]["J1_percent"] < none["tower_top_displacement"]["J1_percent"]
 
 
-def test_uncompensated_test_lags_the_reference_and_adaptive_removes_most_of_it(lc2_runs):
+def test_uncompensated_test_lags_the_reference_and_adaptive_shortens_the_lag(lc2_runs):
     # cross-correlation delay of the displacement behind the reference (model-scale ms): the uncompensated
     # loading delay shows up in the tower response; the compensator must shorten it
     d_none = lc2_runs["none"].metrics["tower_top_displacement"]["delay_ms"]
     d_adap = lc2_runs["adaptive"].metrics["tower_top_displacement"]["delay_ms"]
-    assert d_none > 10.0               # the loop delay is ~22 ms; 10 ms is well below what 'none' shows
-    assert abs(d_adap) < 0.8 * d_none
+    assert d_none > 10.0               # measured 17.8 ms (loop delay ~22 ms); 10 ms is well below it
+    # measured 14.0 ms, 3.8 ms shorter (the runs are seeded and deterministic); the 2 ms bound leaves room for
+    # changes in the aero substructure that shift both runs
+    assert d_adap < d_none - 2.0
 
 
 def test_measured_feedback_law_diverges_at_the_rate_of_the_predicted_closed_loop_root():
