@@ -9,13 +9,12 @@ are model scale (what the lab's loading system and sensors see).
 from __future__ import annotations
 
 import dataclasses
-import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
 from rthm_mj.errors import ConfigError
+from rthm_mj.validate import check_range, read_toml
 
 COMPENSATORS = ("none", "poly2", "poly3", "adaptive", "adaptive-paper", "atsc")
 TOWER_VARIANTS = ("design", "as-built")
@@ -34,21 +33,6 @@ class FrozenDict(dict):
 
     def __hash__(self):  # frozen dataclasses hash their fields
         return hash(tuple(sorted(self.items())))
-
-
-def _check_range(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{name} must be a number, got {value!r}")
-    v = float(value)
-    bad = not math.isfinite(v)
-    if lo is not None:
-        bad |= v <= lo if lo_open else v < lo
-    if hi is not None:
-        bad |= v >= hi if hi_open else v > hi
-    if bad:
-        rng = f"{'(' if lo_open else '['}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{')' if hi_open else ']'}"
-        raise ConfigError(f"{name} must be in {rng}, got {value!r}")
-    return v
 
 
 @dataclass(frozen=True)
@@ -91,12 +75,12 @@ class TestConfig:
 
     def __post_init__(self):
         if self.bts_file is None:
-            _check_range("wind_mps", self.wind_mps, 3.0, 30.0)
-            _check_range("ti_percent", self.ti_percent, 0.0, 100.0, lo_open=True)
-        _check_range("shear_exponent", self.shear_exponent, 0.0, 1.0)
+            check_range("wind_mps", self.wind_mps, 3.0, 30.0)
+            check_range("ti_percent", self.ti_percent, 0.0, 100.0, lo_open=True)
+        check_range("shear_exponent", self.shear_exponent, 0.0, 1.0)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
-        _check_range("duration_full_s", self.duration_full_s, 1.0, 36000.0)
+        check_range("duration_full_s", self.duration_full_s, 1.0, 36000.0)
         if not isinstance(self.pitch_control, bool):
             raise ConfigError(f"pitch_control must be true or false, got {self.pitch_control!r}")
         if self.compensator not in COMPENSATORS:
@@ -105,22 +89,22 @@ class TestConfig:
             raise ConfigError("compensator_params must be a table of parameter = value")
         object.__setattr__(self, "compensator_params", FrozenDict(self.compensator_params))
         if self.transport_delay_s is not None:
-            _check_range("transport_delay_s", self.transport_delay_s, 0.0, 0.2)
+            check_range("transport_delay_s", self.transport_delay_s, 0.0, 0.2)
         if self.force_lag_s is not None:
-            _check_range("force_lag_s", self.force_lag_s, 0.0, 0.2)
-        _check_range("force_noise_N", self.force_noise_N, 0.0, 1.0)
-        _check_range("disp_noise_m", self.disp_noise_m, 0.0, 0.01)
-        _check_range("force_limit_N", self.force_limit_N, 0.0, 1000.0, lo_open=True)
-        _check_range("stroke_limit_m", self.stroke_limit_m, 0.0, 1.0, lo_open=True)
-        _check_range("tracking_limit_N", self.tracking_limit_N, 0.0, 1000.0, lo_open=True)
+            check_range("force_lag_s", self.force_lag_s, 0.0, 0.2)
+        check_range("force_noise_N", self.force_noise_N, 0.0, 1.0)
+        check_range("disp_noise_m", self.disp_noise_m, 0.0, 0.01)
+        check_range("force_limit_N", self.force_limit_N, 0.0, 1000.0, lo_open=True)
+        check_range("stroke_limit_m", self.stroke_limit_m, 0.0, 1.0, lo_open=True)
+        check_range("tracking_limit_N", self.tracking_limit_N, 0.0, 1000.0, lo_open=True)
         for name in ("tower", "reference_tower"):
             if getattr(self, name) not in TOWER_VARIANTS:
                 raise ConfigError(f"{name} must be one of {', '.join(TOWER_VARIANTS)}, got {getattr(self, name)!r}")
         if isinstance(self.segments, bool) or not isinstance(self.segments, int) or not 2 <= self.segments <= 60:
             raise ConfigError(f"segments must be an integer in [2, 60], got {self.segments!r}")
-        _check_range("dt_exchange_s", self.dt_exchange_s, 0.0005, 0.1)
-        _check_range("identification_s", self.identification_s, 1.0, 600.0)
-        _check_range("metrics_skip_full_s", self.metrics_skip_full_s, 0.0, 3600.0)
+        check_range("dt_exchange_s", self.dt_exchange_s, 0.0005, 0.1)
+        check_range("identification_s", self.identification_s, 1.0, 600.0)
+        check_range("metrics_skip_full_s", self.metrics_skip_full_s, 0.0, 3600.0)
 
     def replace(self, **changes) -> "TestConfig":
         """A copy with some fields changed (validated again)."""
@@ -162,12 +146,7 @@ def config_from_mapping(data: Mapping[str, Any], base: TestConfig | None = None,
 def load_config(path: str | Path) -> TestConfig:
     """Read a test configuration from a TOML file (flat keys, or under a ``[test]`` table)."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config file not found: {path}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml(path, "config")
     if "test" in data and isinstance(data["test"], dict):
         data = {**{k: v for k, v in data.items() if k != "test"}, **data["test"]}
     if "compensator" in data and isinstance(data["compensator"], dict):

@@ -30,7 +30,6 @@ import os
 import sys
 import tempfile
 import time
-import tomllib
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -41,6 +40,7 @@ from typing import Callable, Sequence, TextIO
 
 from rthm_mj.config import COMPENSATORS, TestConfig, config_from_mapping
 from rthm_mj.errors import ConfigError, RthmError
+from rthm_mj.validate import read_toml
 
 #: The sweep's axes, in the order of the run id.
 AXES = ("wind_mps", "ti_percent", "compensator", "delay_ms", "seed")
@@ -143,12 +143,7 @@ def spec_from_toml(path: str | Path, **overrides) -> SweepSpec:
     ``overrides`` (axis name -> tuple, or ``base`` -> TestConfig field changes) replace what the file says.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"sweep file not found: {path}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml(path, "sweep")
     unknown = sorted(set(data) - {"sweep", "test"})
     if unknown:
         raise ConfigError(f"{path}: unknown table(s) {', '.join(unknown)}; known: sweep, test")

@@ -8,6 +8,8 @@ import math
 import sys
 from typing import Any
 
+from rthm_mj.validate import in_range, range_text
+
 
 def _number(kind, name: str, lo: float | None, hi: float | None, lo_open: bool, hi_open: bool):
     def parse(text: str):
@@ -15,16 +17,8 @@ def _number(kind, name: str, lo: float | None, hi: float | None, lo_open: bool, 
             value = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be a {kind.__name__}, got {text!r}") from None
-        bad = not math.isfinite(value)
-        if lo is not None:
-            bad |= value <= lo if lo_open else value < lo
-        if hi is not None:
-            bad |= value >= hi if hi_open else value > hi
-        if bad:
-            left = "(" if lo_open else "["
-            right = ")" if hi_open else "]"
-            rng = f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
-            raise argparse.ArgumentTypeError(f"{name} must be in {rng}, got {text}")
+        if not in_range(value, lo, hi, lo_open, hi_open):
+            raise argparse.ArgumentTypeError(f"{name} must be in {range_text(lo, hi, lo_open, hi_open)}, got {text}")
         return value
 
     return parse

@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass
 
 from rthm_mj.errors import ConfigError
+from rthm_mj.validate import check_range
 
 #: Froude length ratio of the model (full / model).
 LAMBDA = 90.0
@@ -39,23 +40,6 @@ TARGET_MASS_KG = 1.131
 TARGET_COM_Z_M = 0.884
 DESIGN_F1_HZ = 3.15  # scaled from the full-scale 0.33 Hz (paper Table 4)
 AS_BUILT_F1_HZ = 3.28  # the paper's ANSYS model of the manufactured tower (Table 4)
-
-
-def _finite(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) -> None:
-    """Raise ConfigError naming ``name`` and its allowed range unless lo (<|<=) value (<|<=) hi."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{name} must be a number, got {value!r}") from None
-    bad = not math.isfinite(v)
-    if lo is not None:
-        bad |= v <= lo if lo_open else v < lo
-    if hi is not None:
-        bad |= v >= hi if hi_open else v > hi
-    if bad:
-        left, right = "(" if lo_open else "[", ")" if hi_open else "]"
-        rng = f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
-        raise ConfigError(f"{name} must be in {rng}, got {value}")
 
 
 @dataclass(frozen=True)
@@ -88,20 +72,20 @@ class TowerParams:
     def __post_init__(self):
         if isinstance(self.segments, bool) or not isinstance(self.segments, int) or not 1 <= self.segments <= 100:
             raise ConfigError(f"segments must be an integer in [1, 100], got {self.segments!r}")
-        _finite("target_f1_hz", self.target_f1_hz, 0.5, 20.0)
-        _finite("damping_ratio", self.damping_ratio, 0.0, 1.0, hi_open=True)
-        _finite("dt_physics_s", self.dt_physics_s, 0.0, 0.01, lo_open=True)
-        _finite("gravity_mps2", self.gravity_mps2, 0.0, 20.0)
-        _finite("youngs_modulus_Pa", self.youngs_modulus_Pa, 0.0, None, lo_open=True)
-        _finite("density_kg_m3", self.density_kg_m3, 0.0, None, lo_open=True)
-        _finite("base_z_m", self.base_z_m, 0.0, None)
-        _finite("top_z_m", self.top_z_m, self.base_z_m, None, lo_open=True)
-        _finite("tube_od_m", self.tube_od_m, 0.0, 0.5, lo_open=True)
-        _finite("tube_wall_m", self.tube_wall_m, 0.0, self.tube_od_m / 2.0, lo_open=True)
-        _finite("flange_od_m", self.flange_od_m, self.tube_od_m, 1.0, lo_open=True)
-        _finite("flange_thickness_m", self.flange_thickness_m, 0.0, self.top_z_m - self.base_z_m, lo_open=True)
-        _finite("block_diameter_m", self.block_diameter_m, 0.0, 1.0, lo_open=True)
-        _finite("block_height_m", self.block_height_m, 0.0, 1.0, lo_open=True)
+        check_range("target_f1_hz", self.target_f1_hz, 0.5, 20.0)
+        check_range("damping_ratio", self.damping_ratio, 0.0, 1.0, hi_open=True)
+        check_range("dt_physics_s", self.dt_physics_s, 0.0, 0.01, lo_open=True)
+        check_range("gravity_mps2", self.gravity_mps2, 0.0, 20.0)
+        check_range("youngs_modulus_Pa", self.youngs_modulus_Pa, 0.0, None, lo_open=True)
+        check_range("density_kg_m3", self.density_kg_m3, 0.0, None, lo_open=True)
+        check_range("base_z_m", self.base_z_m, 0.0, None)
+        check_range("top_z_m", self.top_z_m, self.base_z_m, None, lo_open=True)
+        check_range("tube_od_m", self.tube_od_m, 0.0, 0.5, lo_open=True)
+        check_range("tube_wall_m", self.tube_wall_m, 0.0, self.tube_od_m / 2.0, lo_open=True)
+        check_range("flange_od_m", self.flange_od_m, self.tube_od_m, 1.0, lo_open=True)
+        check_range("flange_thickness_m", self.flange_thickness_m, 0.0, self.top_z_m - self.base_z_m, lo_open=True)
+        check_range("block_diameter_m", self.block_diameter_m, 0.0, 1.0, lo_open=True)
+        check_range("block_height_m", self.block_height_m, 0.0, 1.0, lo_open=True)
 
     # --- presets ---
     @classmethod
@@ -206,14 +190,14 @@ class LoadingParams:
     force_limit_N: float = 10.0  # the actuator's force capability: commands beyond it are saturated
 
     def __post_init__(self):
-        _finite("rod_mass_kg", self.rod_mass_kg, 0.0, 10.0, lo_open=True)
-        _finite("rod_length_m", self.rod_length_m, 0.0, 1.0, lo_open=True)
-        _finite("link_length_m", self.link_length_m, 0.0, 1.0, lo_open=True)
-        _finite("link_stiffness_N_per_m", self.link_stiffness_N_per_m, 0.0, 1e8, lo_open=True)
-        _finite("link_damping_Ns_per_m", self.link_damping_Ns_per_m, 0.0, 1e5)
-        _finite("transport_delay_s", self.transport_delay_s, 0.0, 1.0)
-        _finite("force_lag_s", self.force_lag_s, 0.0, 1.0)
-        _finite("force_limit_N", self.force_limit_N, 0.0, 1e4, lo_open=True)
+        check_range("rod_mass_kg", self.rod_mass_kg, 0.0, 10.0, lo_open=True)
+        check_range("rod_length_m", self.rod_length_m, 0.0, 1.0, lo_open=True)
+        check_range("link_length_m", self.link_length_m, 0.0, 1.0, lo_open=True)
+        check_range("link_stiffness_N_per_m", self.link_stiffness_N_per_m, 0.0, 1e8, lo_open=True)
+        check_range("link_damping_Ns_per_m", self.link_damping_Ns_per_m, 0.0, 1e5)
+        check_range("transport_delay_s", self.transport_delay_s, 0.0, 1.0)
+        check_range("force_lag_s", self.force_lag_s, 0.0, 1.0)
+        check_range("force_limit_N", self.force_limit_N, 0.0, 1e4, lo_open=True)
 
     def replace(self, **changes) -> "LoadingParams":
         """A copy with some fields changed (validated again)."""
