@@ -79,3 +79,24 @@ def test_table_layout_with_paper_values(capsys):
     out = capsys.readouterr().out
     assert "RotThrust" in out and "Tower top displacement" in out and "Test-Adaptive" in out
     assert "4.68" in out and "12.88" in out  # the paper's LC1 values printed beside ours
+
+
+def test_run_streams_to_a_rerun_recording(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("RERUN_TELEMETRY_ENABLED", "false")
+    import numpy as np
+
+    from rthm_mj.result import RunRecord
+    from viz.rerun_sink import locate
+    from viz.rrd_read import read_series
+
+    rrd = tmp_path / "run.rrd"
+    out = tmp_path / "out"
+    rc, _ = _json(capsys, ["run", "--lc", "2", "--compensator", "none", "--duration", "20", "--rerun", "save",
+                           str(rrd), "--out", str(out), "--json"])
+    assert rc == 0 and rrd.stat().st_size > 0
+    test = RunRecord.read_tsv(out / "test.tsv")
+    entity, k = locate("test", "FMeas_[N]", list(test.channels))
+    t, v = read_series(rrd, entity, k)
+    # the streamed load-cell force equals the written time series (the .tsv keeps 9 significant digits)
+    np.testing.assert_allclose(v, test["FMeas_[N]"], rtol=1e-8)
+    np.testing.assert_allclose(t, test["Time_[s]"], atol=1e-6)

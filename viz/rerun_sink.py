@@ -148,8 +148,11 @@ class RerunSink:
             self._bodies(run, rr, np.asarray(pos[start:stop], dtype=float), list(names), times, start)
 
     def close(self) -> None:
-        """Flush what is buffered (the viewer or the file then holds everything sent)."""
+        """Flush what is buffered (the viewer or the file then holds everything sent); a saved recording is then
+        closed, which writes the .rrd file's footer (its index; without it readers fall back to a full scan)."""
         self.rec.flush()
+        if self.mode == "save":
+            self.rec.disconnect()
 
     # ------------------------------------------------------------------ helpers
     def _style(self, entity: str, run: str, chans: list[str]) -> None:
