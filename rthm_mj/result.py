@@ -8,11 +8,12 @@ loading-system forces ``FDes_[N]``, ``FCmd_[N]``, ``FMeas_[N]`` (model scale, as
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from rthm_mj.jsonio import dumps
 
 #: Channels every run records, with their meaning (scale in brackets).
 CHANNELS = {
@@ -114,11 +115,5 @@ class HybridTestResult:
         out.mkdir(parents=True, exist_ok=True)
         self.test.write_tsv(out / "test.tsv")
         self.reference.write_tsv(out / "reference.tsv")
-        (out / "metrics.json").write_text(json.dumps(self.summary(), indent=2, default=_jsonable) + "\n")
+        (out / "metrics.json").write_text(dumps(self.summary()) + "\n")
         return out
-
-
-def _jsonable(obj):
-    if hasattr(obj, "tolist"):
-        return obj.tolist()
-    return str(obj)

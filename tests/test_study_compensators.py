@@ -9,7 +9,8 @@ import pytest
 
 from rthm_mj.cli import main
 from rthm_mj.errors import ConfigError
-from rthm_mj.studies.compensators import (ALGORITHMS, SYNTHETIC_THRUST_N, StudySettings, _finite, channels,
+from rthm_mj.jsonio import jsonable
+from rthm_mj.studies.compensators import (ALGORITHMS, SYNTHETIC_THRUST_N, StudySettings, channels,
                                           ec_metrics, run_study, summary, synthetic_thrust, write_outputs)
 
 QUIET = dict(noise_measured_N=0.0, noise_desired_N=0.0)
@@ -66,7 +67,7 @@ def test_study_report_shape_divergence_flag_and_determinism():
     assert rep["algorithms"]["adaptive-paper"]["max_abs_ec_error_percent"] is None
     assert rep["settings"]["noise_measured_N"] == 729.0 and rep["settings"]["noise_desired_N"] == 160.0
     assert rep["thrust"]["source"] == "synthetic"
-    json.dumps(_finite(rep), allow_nan=False)
+    json.dumps(jsonable(rep), allow_nan=False)
     for name in ALGORITHMS:
         assert r1.metrics[name] == {**r2.metrics[name], "us_per_step": r1.metrics[name]["us_per_step"]}
     # compensation helps: every working algorithm's RMS error is below no compensation on this smooth signal

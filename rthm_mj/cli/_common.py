@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
-from typing import Any
 
+from rthm_mj.jsonio import dumps
 from rthm_mj.validate import in_range, range_text
 
 
@@ -34,14 +32,6 @@ def float_in(name: str, lo=None, hi=None, lo_open=False, hi_open=False):
     return _number(float, name, lo, hi, lo_open, hi_open)
 
 
-def _jsonable(obj: Any):
-    if hasattr(obj, "tolist"):
-        return obj.tolist()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
-
-
 def print_json(data: dict) -> None:
-    json.dump(data, sys.stdout, indent=2, default=_jsonable, allow_nan=False)
-    sys.stdout.write("\n")
+    """Print ``data`` as indented JSON (numpy values converted, non-finite numbers as null)."""
+    sys.stdout.write(dumps(data) + "\n")

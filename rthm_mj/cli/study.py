@@ -83,7 +83,6 @@ def register(subparsers) -> None:
 
 def run_compensators(args: argparse.Namespace) -> int:
     from rthm_mj.studies.compensators import StudySettings, run_study, summary, write_outputs
-    from rthm_mj.studies.compensators import _finite
 
     algorithms = tuple(a.strip() for a in args.algorithms.split(",") if a.strip())
     settings = StudySettings(
@@ -107,7 +106,7 @@ def run_compensators(args: argparse.Namespace) -> int:
     if args.out:
         report["files"] = [str(p) for p in write_outputs(result, args.out)]
     if args.json:
-        print_json(_finite(report))
+        print_json(report)
         return 0
     s = report["settings"]
     src = report["thrust"]["source"]

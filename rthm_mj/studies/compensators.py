@@ -283,8 +283,9 @@ def channels(result: StudyResult) -> dict[str, np.ndarray]:
 
 def write_outputs(result: StudyResult, out_dir) -> list:
     """Write the time histories (.npz, named channels), the JSON summary and the figures of Figs. 3-5."""
-    import json
     from pathlib import Path
+
+    from rthm_mj.jsonio import dumps
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -294,20 +295,9 @@ def write_outputs(result: StudyResult, out_dir) -> list:
     np.savez_compressed(npz, **channels(result))
     paths.append(npz)
     js = out / f"compensators_lc{lc}.json"
-    js.write_text(json.dumps(_finite(summary(result)), indent=2, allow_nan=False))
+    js.write_text(dumps(summary(result)))
     paths.append(js)
     from viz.study_figures import plot_compensator_study
 
     paths += plot_compensator_study(channels(result), lc=lc, out_dir=out, warmup_s=result.settings.warmup_s)
     return paths
-
-
-def _finite(obj):
-    """JSON-safe copy: non-finite floats become None."""
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
