@@ -74,14 +74,7 @@ def inflow_residual(phi, vx, vy, theta, sigma_p, tip_c, hub_c, cl, cd, *, tan_in
     a = k / (1.0 + k)
     high = k > 2.0 / 3.0
     if np.any(high):
-        fk2 = 2.0 * f_loss * k
-        g1 = fk2 - (10.0 / 9.0 - f_loss)
-        g2 = np.maximum(fk2 - f_loss * (4.0 / 3.0 - f_loss), 0.0)
-        g3 = fk2 - (25.0 / 9.0 - 2.0 * f_loss)
-        small = np.abs(g3) < 1e-6
-        sq = np.sqrt(g2)
-        a_buhl = np.where(small, 1.0 - 0.5 / np.maximum(sq, 1e-300), (g1 - sq) / np.where(small, 1.0, g3))
-        a = np.where(high, a_buhl, a)
+        a = np.where(high, _buhl(k, f_loss), a)
     if not all_pos:
         # propeller brake (phi < 0): a = k / (k - 1) for k > 1, else no momentum solution (dummy 0, as CCBlade)
         a_brake = np.where(k > 1.0, k / np.where(k > 1.0, k - 1.0, 1.0), 0.0)
@@ -499,7 +492,8 @@ class RotorBEM:
 
 
 def _buhl(k, f_loss):
-    """Axial induction with Buhl's high-induction correction (as in ``inflow_residual``) for k > 2/3."""
+    """Axial induction with Buhl's high-induction correction for k > 2/3 (Buhl 2005, in CCBlade's k-form):
+    a = (g1 - sqrt(g2)) / g3, with the removable singularity g3 = 0 taken as its limit."""
     fk2 = 2.0 * f_loss * k
     g1 = fk2 - (10.0 / 9.0 - f_loss)
     g2 = np.maximum(fk2 - f_loss * (4.0 / 3.0 - f_loss), 0.0)
