@@ -100,3 +100,19 @@ def test_run_streams_to_a_rerun_recording(tmp_path, monkeypatch, capsys):
     # the streamed load-cell force equals the written time series (the .tsv keeps 9 significant digits)
     np.testing.assert_allclose(v, test["FMeas_[N]"], rtol=1e-8)
     np.testing.assert_allclose(t, test["Time_[s]"], atol=1e-6)
+
+
+def test_run_on_a_turbsim_file(tmp_path, capsys):
+    """A load case from a TurbSim .bts file (relative to the config file); a file too short for the requested
+    duration is a one-line error naming the field."""
+    from aero.wind import kaimal_field, write_bts
+
+    field = kaimal_field(mean_mps=11.4, ti_percent=17.0, duration_s=40.0, dt_s=0.05, seed=3)
+    write_bts(field, tmp_path / "w.bts")
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('bts_file = "w.bts"\nduration_full_s = 30.0\nseed = 3\n[compensator]\nname = "none"\n')
+    rc, a = _json(capsys, ["run", "--config", str(cfg), "--json"])
+    assert rc == 0 and a["status"] == "completed" and a["config"]["bts_file"].endswith("w.bts")
+    cfg.write_text('bts_file = "w.bts"\nduration_full_s = 60.0\n')
+    assert main(["run", "--config", str(cfg)]) == 2  # the file holds 40 s: a clear error, not a crash
+    assert "bts_file" in capsys.readouterr().err
