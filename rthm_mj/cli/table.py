@@ -18,7 +18,8 @@ def register(sub) -> None:
     p.add_argument("--duration", type=float_in("--duration", 1.0, 36000.0), default=None,
                    help="full-scale seconds per run (default 380)")
     p.add_argument("--lc", type=int_in("--lc", 1, 5), action="append", help="only these load cases (repeatable)")
-    p.add_argument("--out", metavar="DIR", help="write each run's results into DIR/LC<n>-<compensator>/")
+    p.add_argument("--out", metavar="DIR",
+                   help="write each run's time series, metrics.json and figures into DIR/LC<n>-<compensator>/")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -39,7 +40,9 @@ def compute_table(duration=None, lcs=None, out=None, progress=None) -> dict:
         for comp, _ in STRATEGIES:
             res = run_test(base.replace(compensator=comp), reference=reference, wind=wind)
             if out:
-                res.write(Path(out) / f"LC{lc}-{comp}")
+                from viz.figures import write_run_figures
+
+                write_run_figures(res, res.write(Path(out) / f"LC{lc}-{comp}"))
             rows[lc][comp] = res.summary()
             if progress:
                 progress(f"LC{lc} {comp}: done in {res.wall_s:.1f} s")
