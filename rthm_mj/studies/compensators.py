@@ -25,12 +25,14 @@ import numpy as np
 
 from compensation import LoadingSystem, make_compensator
 from rthm_mj.errors import ConfigError
+from rthm_mj.loadcases import TABLE5
 
 #: algorithms of the study, in report order
 ALGORITHMS = ("none", "poly2", "poly3", "adaptive", "adaptive-paper", "atsc")
 
-#: Table 1 load cases: lc -> (mean wind m/s, TI %, pitch control); LC3 without pitch control (Section 4.1)
-LOAD_CASES = {1: (8.0, 17.0, True), 2: (11.4, 17.0, True), 3: (18.0, 17.0, False)}
+#: Table 1 load cases: the first three of Table 5, lc -> (mean wind m/s, TI %, pitch control); LC3 without
+#: pitch control (Section 4.1)
+LOAD_CASES = {lc: TABLE5[lc] for lc in (1, 2, 3)}
 
 #: Default load-cell noise, full scale: 1 mN rms at model scale (a ~10 N strain-gauge cell at 1e-4 of its
 #: range) times 90^3 = 729 N.
