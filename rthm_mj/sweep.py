@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import dataclasses
 import itertools
 import json
 import math
@@ -206,20 +205,30 @@ def _finite_or_none(v):
     return v if math.isfinite(v) else None
 
 
-def write_json_atomic(path: Path, data: dict) -> None:
-    """Write JSON to a temporary file in the same folder, then ``os.replace`` it onto ``path``."""
+def _write_atomic(path: Path, write: Callable[[TextIO], None]) -> None:
+    """``write(fh)`` into a temporary file in the same folder, then ``os.replace`` it onto ``path``: readers see
+    the old file or the whole new one, never a part."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=2, default=str, allow_nan=False)
-            fh.write("\n")
+        with os.fdopen(fd, "w", newline="") as fh:
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_json_atomic(path: Path, data: dict) -> None:
+    """Write ``data`` as JSON atomically (see ``_write_atomic``)."""
+
+    def write(fh):
+        json.dump(data, fh, indent=2, default=str, allow_nan=False)
+        fh.write("\n")
+
+    _write_atomic(path, write)
 
 
 def read_run(run_dir: Path) -> dict | None:
@@ -314,7 +323,7 @@ def run_sweep(
     t0 = time.perf_counter()
     tasks, skipped = [], 0
     for r in spec.runs():
-        cfg = config_dict(r.config(spec.base))
+        cfg = r.config(spec.base).as_dict()
         prev = read_run(runs_dir / r.run_id)
         if prev is not None:
             if _canon(prev.get("config")) != _canon(cfg):
@@ -353,14 +362,6 @@ def run_sweep(
         index = write_index(out, spec)
     rows = load_rows(out, spec)
     return SweepReport(out, rows, len(tasks), skipped, failed, time.perf_counter() - t0, index)
-
-
-def config_dict(cfg: TestConfig) -> dict:
-    """The fields of a TestConfig as plain JSON-able values. (``TestConfig.as_dict`` goes through
-    ``dataclasses.asdict``, which cannot deep-copy the read-only ``compensator_params`` mapping.)"""
-    d = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg)}
-    d["compensator_params"] = dict(cfg.compensator_params)
-    return d
 
 
 def _canon(cfg) -> str:
@@ -464,17 +465,14 @@ def write_index(out_dir: str | Path, spec: SweepSpec | None = None) -> Path:
     """Rebuild ``index.csv`` from the per-run files (atomically) and return its path."""
     out = Path(out_dir)
     path = out / INDEX_FILE
-    fd, tmp = tempfile.mkstemp(prefix=".index.", suffix=".tmp", dir=out)
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=INDEX_COLUMNS)
-            w.writeheader()
-            for row in load_rows(out, spec):
-                w.writerow({k: ("" if v is None else v) for k, v in flat_row(row).items()})
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+
+    def write(fh):
+        w = csv.DictWriter(fh, fieldnames=INDEX_COLUMNS)
+        w.writeheader()
+        for row in load_rows(out, spec):
+            w.writerow({k: ("" if v is None else v) for k, v in flat_row(row).items()})
+
+    _write_atomic(path, write)
     return path
 
 
