@@ -60,18 +60,12 @@ def make_tower(cfg: TestConfig, variant: str, with_loading: bool):
     from rthm_mj.tower.build import build_tower
     from rthm_mj.tower.params import LoadingParams, TowerParams
 
-    tower = TowerParams.design() if variant == "design" else TowerParams.as_built()
-    tower = tower.replace(segments=cfg.segments) if hasattr(tower, "replace") else tower
+    preset = TowerParams.design if variant == "design" else TowerParams.as_built
+    tower = preset(segments=cfg.segments)
     loading = None
     if with_loading:
-        loading = LoadingParams()
-        changes = {}
-        if cfg.transport_delay_s is not None:
-            changes["transport_delay_s"] = cfg.transport_delay_s
-        if cfg.force_lag_s is not None:
-            changes["force_lag_s"] = cfg.force_lag_s
-        if changes:
-            loading = loading.replace(**changes)
+        changes = {k: getattr(cfg, k) for k in ("transport_delay_s", "force_lag_s") if getattr(cfg, k) is not None}
+        loading = LoadingParams(**changes)
     return build_tower(tower, loading)
 
 
@@ -91,14 +85,9 @@ def make_compensator(cfg: TestConfig, ident: Identification | None):
 
     params = dict(cfg.compensator_params)
     params.setdefault("force_limit", cfg.force_limit_N)
-    tau = ident.compensator_tau_s if ident is not None else 0.0
-    identification = (ident.command, ident.measured) if ident is not None else None
-    try:
-        if cfg.compensator in ("adaptive", "adaptive-paper", "atsc"):
-            return make(cfg.compensator, dt=cfg.dt_exchange_s, tau=tau, identification=identification, **params)
-        return make(cfg.compensator, dt=cfg.dt_exchange_s, tau=tau, **params)
-    except TypeError as exc:  # an unknown parameter name in compensator_params
-        raise ConfigError(f"compensator_params for {cfg.compensator}: {exc}") from None
+    # the factory turns an unknown parameter name into a ValueError naming the compensator
+    return make(cfg.compensator, dt=cfg.dt_exchange_s, tau=ident.compensator_tau_s if ident else 0.0,
+                identification=(ident.command, ident.measured) if ident else None, **params)
 
 
 # -- the run ---------------------------------------------------------------------------------------------------

@@ -116,3 +116,11 @@ def test_run_on_a_turbsim_file(tmp_path, capsys):
     cfg.write_text('bts_file = "w.bts"\nduration_full_s = 60.0\n')
     assert main(["run", "--config", str(cfg)]) == 2  # the file holds 40 s: a clear error, not a crash
     assert "bts_file" in capsys.readouterr().err
+
+
+def test_unknown_compensator_parameter_is_one_error_line(tmp_path, capsys):
+    cfg = tmp_path / "p.toml"
+    cfg.write_text('duration_full_s = 20.0\n[compensator]\nname = "poly2"\nbogus = 1\n')
+    assert main(["run", "--config", str(cfg)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "poly2" in err[0] and "bogus" in err[0]
