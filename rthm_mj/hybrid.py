@@ -82,6 +82,7 @@ def run_loop(
     ``initial_force_N`` (model scale) is the force the tower is preloaded with at the start (the previous desired
     force of the first exchange)."""
     ideal = compensator is None
+    meta = dict(meta or {})
     f_prev = float(initial_force_N)
     est_names = () if ideal else tuple(f"Comp.{k}" for k in compensator.estimates)
     rec = _Recorder(n_steps, est_names)
@@ -92,7 +93,7 @@ def run_loop(
     body_pos = None
     if body_names:  # world positions of the bodies, for the 3-D view (model scale)
         body_pos = rec.arrays["body_pos"] = np.full((n_steps, len(body_names), 3), np.nan)
-        meta = {**(meta or {}), "body_names": list(body_names)}
+        meta["body_names"] = list(body_names)
     to_full_v = scale.factor("velocity")
     to_full_x = scale.factor("length")
     f_scale = scale.factor("force")
@@ -145,9 +146,9 @@ def run_loop(
             status = f"stopped at t = {s.time_s:.3f} s (model): {reason}"
             break
         if sink is not None and rec.n - sent >= sink_every:
-            sink.chunk(run_name, rec.record(meta or {}, "running"), sent, rec.n)
+            sink.chunk(run_name, rec.record(meta, "running"), sent, rec.n)
             sent = rec.n
-    record = rec.record(meta or {}, status)
+    record = rec.record(meta, status)
     if sink is not None and rec.n > sent:
         sink.chunk(run_name, record, sent, rec.n)
     return record
