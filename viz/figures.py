@@ -28,11 +28,12 @@ import numpy as np
 from rthm_mj.metrics import psd
 from rthm_mj.result import HybridTestResult, RunRecord
 from rthm_mj.scaling import FROUDE_90
+from rthm_mj.tower.params import AS_BUILT_F1_HZ, DESIGN_F1_HZ
 
-#: First fore-aft frequency of the model tower [Hz, model scale]: paper Table 4 gives 3.15 Hz (0.33 Hz full scale
-#: / sqrt(90)) as the design value and 3.28 Hz (+3.96 %) for the built model's finite-element result. Used when
-#: the run's metadata does not carry the tuned model's own frequency (``meta["tower_f1_model_hz"]``).
-TOWER_F1_MODEL_HZ = {"design": 3.15, "as-built": 3.28}
+#: First fore-aft frequency of the model tower [Hz, model scale] by variant, the tower package's targets (paper
+#: Table 4: 3.15 Hz design, 3.28 Hz as built). Used when the run's metadata does not carry the tuned model's own
+#: frequency (``meta["tower_f1_model_hz"]``).
+TOWER_F1_MODEL_HZ = {"design": DESIGN_F1_HZ, "as-built": AS_BUILT_F1_HZ}
 TEST_COLOR, REF_COLOR = "tab:orange", "tab:blue"
 
 
