@@ -1,6 +1,7 @@
 """Figures of the compensator study (paper Figs. 3-5): a close-up of the forces and the Ec history.
 
-matplotlib is imported inside the function (Agg backend), so importing this module costs nothing.
+matplotlib is imported only when a figure is drawn, on its own Agg canvas (``viz.figures._figure``): no global
+backend switch, no pyplot state.
 """
 
 from __future__ import annotations
@@ -14,11 +15,6 @@ def plot_compensator_study(ch: dict, *, lc: int, out_dir, warmup_s: float = 0.0,
     """Write ``fig_lc{lc}_forces.png`` (desired vs applied forces in a ``closeup_s`` window centred on the
     largest 2nd-order error, else the largest error of any algorithm) and ``fig_lc{lc}_ec.png`` (Ec
     histories). ``ch`` holds the channels of rthm_mj.studies.compensators.channels()."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out = Path(out_dir)
     t = ch["Time_[s]"]
     names = [k[len("Applied_"):-len("_[kN]")] for k in ch if k.startswith("Applied_")]
@@ -33,8 +29,12 @@ def plot_compensator_study(ch: dict, *, lc: int, out_dir, warmup_s: float = 0.0,
         tc = float(t[len(t) // 2])
     win = (t >= tc - closeup_s / 2) & (t <= tc + closeup_s / 2)
 
-    paths = []
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    def save(fig, name: str) -> Path:
+        p = out / name
+        fig.savefig(p, dpi=120)
+        return p
+
+    fig, ax = _one_axes()
     ax.plot(t[win], ch["DesiredThrust_[kN]"][win], "k-", lw=2.0, label="desired F_e")
     for n in ok:
         ax.plot(t[win], ch[f"Applied_{n}_[kN]"][win], lw=1.0, label=f"applied, {n}")
@@ -43,13 +43,9 @@ def plot_compensator_study(ch: dict, *, lc: int, out_dir, warmup_s: float = 0.0,
     ax.set_title(f"LC{lc}: close-up of the forces")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, ncol=2)
-    fig.tight_layout()
-    p = out / f"fig_lc{lc}_forces.png"
-    fig.savefig(p, dpi=120)
-    plt.close(fig)
-    paths.append(p)
+    paths = [save(fig, f"fig_lc{lc}_forces.png")]
 
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    fig, ax = _one_axes()
     for n in ok:
         ax.plot(t[keep], ch[f"Ec_{n}_[-]"][keep], lw=0.7, label=n)
     ax.set_xlabel("time [s] (full scale)")
@@ -58,9 +54,12 @@ def plot_compensator_study(ch: dict, *, lc: int, out_dir, warmup_s: float = 0.0,
                  f"; diverged, not shown: {', '.join(sorted(set(names) - set(ok)))}"))
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, ncol=3)
-    fig.tight_layout()
-    p = out / f"fig_lc{lc}_ec.png"
-    fig.savefig(p, dpi=120)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(save(fig, f"fig_lc{lc}_ec.png"))
     return paths
+
+
+def _one_axes():
+    from viz.figures import _figure
+
+    fig, axes = _figure(size=(8.0, 4.5))
+    return fig, axes[0, 0]
