@@ -56,15 +56,6 @@ class Identification:
         }
 
 
-def expected_loop_delay_s(tower_model, dt_exchange: float, freq_hz: float = 2.0) -> float:
-    """The loop delay a noise-free sine test on the exchange clock should find, computed from the model's
-    parameters (transport delay, lag, linearised mechanics, the exchange's hold and its aliasing; see
-    ``rthm_mj.tower.loading.exchange_loop_delay``)."""
-    from rthm_mj.tower.loading import exchange_loop_delay
-
-    return exchange_loop_delay(tower_model, freq_hz, dt_exchange)
-
-
 def multisine(n: int, dt: float, f_lo: float, f_hi: float, rms: float, seed: int) -> np.ndarray:
     """Random-phase multisine with a flat amplitude spectrum on [f_lo, f_hi] Hz and the given RMS (seeded)."""
     rng = np.random.default_rng(seed)

@@ -7,7 +7,8 @@ import pytest
 
 from rthm_mj.cli import main
 from rthm_mj.config import TestConfig
-from rthm_mj.identify import expected_loop_delay_s, identify_loading_system, multisine
+from rthm_mj.identify import identify_loading_system, multisine
+from rthm_mj.tower.loading import exchange_loop_delay
 from rthm_mj.virtual_test import make_physical, make_tower
 
 
@@ -20,7 +21,7 @@ def test_noise_free_delay_agrees_with_the_parameters_within_1_ms(tower):
     phys = make_physical(TestConfig(), tower, noisy=False)
     ident = identify_loading_system(phys)
     # issue 5: within 1 ms of the delay computed from the model's parameters
-    assert ident.delay_s == pytest.approx(expected_loop_delay_s(tower, 0.01, 2.0), abs=0.001)
+    assert ident.delay_s == pytest.approx(exchange_loop_delay(tower, 2.0, 0.01), abs=0.001)
     # paper Fig. 2: "approximately 22 ms"
     assert ident.delay_s == pytest.approx(0.022, abs=0.0015)
     assert ident.compensator_tau_s == pytest.approx(ident.delay_s - 0.01)

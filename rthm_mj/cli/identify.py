@@ -29,7 +29,8 @@ def run(args) -> int:
     import numpy as np
 
     from rthm_mj.config import TestConfig
-    from rthm_mj.identify import expected_loop_delay_s, identify_loading_system
+    from rthm_mj.identify import identify_loading_system
+    from rthm_mj.tower.loading import exchange_loop_delay
     from rthm_mj.virtual_test import make_physical, make_tower
 
     cfg = TestConfig(tower=args.tower, seed=args.seed)
@@ -38,7 +39,7 @@ def run(args) -> int:
     ident = identify_loading_system(phys, amplitude_N=args.amplitude, freq_hz=args.freq, offset_N=args.offset,
                                     seed=args.seed)
     out = ident.summary()
-    out["expected_delay_ms"] = expected_loop_delay_s(tower, cfg.dt_exchange_s, args.freq) * 1e3
+    out["expected_delay_ms"] = exchange_loop_delay(tower, args.freq, cfg.dt_exchange_s) * 1e3
     out["noise"] = bool(args.noise)
     if args.out:
         np.savez(args.out, sine_command_N=ident.sine_command, sine_measured_N=ident.sine_measured,
