@@ -175,6 +175,8 @@ def classify(case: dict, rc, stdout: str, stderr: str, out: Path) -> tuple[str, 
             if _tsv_has_nan(out / name):
                 return "anything else", f"NaN in {name}"
         metrics = json.loads((out / "metrics.json").read_text())
+        if metrics.get("estimates_left_out"):  # a non-finite estimate kept out of the record (rthm_mj.hybrid)
+            return "anything else", f"NaN estimate channels left out: {sorted(metrics['estimates_left_out'])}"
     if rc == 0:
         nulls = [p for key in ("rot_thrust", "tower_top_displacement") for p in _nulls(metrics.get(key))]
         if summary.get("status") != "completed" or nulls or "error" in metrics:
@@ -185,6 +187,8 @@ def classify(case: dict, rc, stdout: str, stderr: str, out: Path) -> tuple[str, 
         if not str(summary.get("status", "")).startswith("stopped") or n <= 0:
             return "anything else", f"exit 3 but status {summary.get('status')!r}, {n} rows kept"
         return "stopped safely, record kept", summary["status"][:200]
+    if rc == 4:  # a runtime failure of a valid configuration, its record and reason kept
+        return "anything else", f"runtime failure, record kept: {str(summary.get('status', stderr[-300:]))[:300]}"
     return "anything else", f"exit {rc}: {stderr[-300:]}"
 
 
@@ -220,6 +224,7 @@ def main(argv=None) -> int:
         "anything else": outcomes.get("anything else", 0),
         "records lost": sum("record lost" in r["why"] for r in rows),
         "NaN in outputs": sum("NaN" in r["why"] or "null metrics ['" in r["why"] for r in rows),
+        "runtime failures, record kept": sum("runtime failure, record kept" in r["why"] for r in rows),
         "anything else, why": [f"case {r['case']}: {r['why']}" for r in rows if r["outcome"] == "anything else"],
         "stop reasons": sorted({r["why"].split(": ", 1)[-1][:60] for r in rows if r["outcome"].startswith("stopped")}),
         "median wall per run s": float(np.median([r["wall_s"] for r in rows])) if rows else None,

@@ -33,6 +33,9 @@ from rthm_mj.compensation.base import Compensator, check_int, check_positive, ch
 from rthm_mj.compensation.polynomial import lagrange_extrapolation_coefficients, noise_gain
 from rthm_mj.compensation.rls import RecursiveLeastSquares, offline_start
 
+#: Largest noise gain reported (``_noise_gain``): an unstable recursion's impulse response overflows beyond it.
+NOISE_GAIN_CEILING = 1e12
+
 
 def regression_rows(commands, measured, *, p: int, q: int, lead: int):
     """Rows of model (A1) from an identification record: Y_i = c_{i-d},
@@ -228,7 +231,8 @@ class AdaptiveCompensator(Compensator):
         if identification is None:
             theta0 = np.zeros(n)
             theta0[self.p] = 1.0  # pure d-step delay: c_{i-d} = m_i
-            return theta0, None, {"cond": math.nan, "regularised": 0.0, "rows": 0.0, "identified": 0.0}
+            # no record, no offline fit: its condition number is reported as 0 (start_identified = 0 says why)
+            return theta0, None, {"cond": 0.0, "regularised": 0.0, "rows": 0.0, "identified": 0.0}
         cmd, meas = _unpack(identification)
         Phi, Y = regression_rows(cmd, meas, p=self.p, q=self.q, lead=self.lead)
         theta0, P0, info = offline_start(Phi, Y, cond_max=self.cond_max)
@@ -472,32 +476,29 @@ class AdaptiveCompensator(Compensator):
         return np.convolve(th[self.p : self.p + self.q], self._E[self.lead]), cpoly.copy()
 
     def _noise_gain(self, n_impulse: int = 512, refresh: int = 50) -> float:
-        """2-norm of the impulse response from white noise on the desired force to the command,
-        with the current parameters (FIR part of (A2) or (A4) through 1/C(z)); inf if C(z) is unstable.
-        Cached and refreshed every ``refresh`` exchanges (the hybrid loop logs estimates every step)."""
+        """2-norm of the first ``n_impulse`` samples of the impulse response from white noise on the desired force
+        to the command, with the current parameters (FIR part of (A2) or (A4) through 1/C(z)): the command's std
+        for unit white noise over that horizon. Defined for every parameter set: for a stable C(z) it is the
+        filter's noise gain (the tail beyond 512 samples is negligible), for an unstable one it grows like
+        |z|^n_impulse and says "unusable"; capped at NOISE_GAIN_CEILING (a float that overflows there carries no
+        more information). Cached and refreshed every ``refresh`` exchanges (the hybrid loop logs estimates every
+        step)."""
         if self._ng_at is not None and self._n_calls - self._ng_at < refresh:
             return self._ng
         th = self._rls.theta
         p, nf = self.p, self._n_future
-        if self.past_output == "model":
-            # (A4): targets F = E[d] . f, command = M(q^-1) F through 1/C(q^-1) (after NPZ-ignore)
-            cpoly, _ = self._command_polynomial(th)
-            if schur_stable(cpoly[1:] / cpoly[0], 1.0):
-                x = np.zeros(n_impulse)
-                x[0] = 1.0
-                ng = noise_gain(self._lfilter(np.convolve(th[p : p + self.q], self._E[self.lead]), cpoly, x))
+        x = np.zeros(n_impulse)
+        x[0] = 1.0
+        with np.errstate(over="ignore", invalid="ignore"):  # an unstable recursion may overflow: capped below
+            if self.past_output == "model":
+                # (A4): targets F = E[d] . f, command = M(q^-1) F through 1/C(q^-1) (after NPZ-ignore)
+                cpoly, _ = self._command_polynomial(th)
+                h = self._lfilter(np.convolve(th[p : p + self.q], self._E[self.lead]), cpoly, x)
             else:
-                ng = math.inf
-            self._ng, self._ng_at = ng, self._n_calls
-            return ng
-        if not schur_stable([-th[j] for j in range(p)], 1.0):
-            ng = math.inf
-        else:
-            fir = th[p : p + nf] @ self._E[self._future_idx]
-            x = np.zeros(n_impulse)
-            x[0] = 1.0
-            h = self._lfilter(fir, np.concatenate(([1.0], -th[:p])), x)
+                fir = th[p : p + nf] @ self._E[self._future_idx]
+                h = self._lfilter(fir, np.concatenate(([1.0], -th[:p])), x)
             ng = noise_gain(h)
+        ng = ng if math.isfinite(ng) and ng < NOISE_GAIN_CEILING else NOISE_GAIN_CEILING
         self._ng, self._ng_at = ng, self._n_calls
         return ng
 

@@ -62,6 +62,39 @@ def code_for_status(status: str) -> int:
     return RUNTIME_FAILURE
 
 
+#: Exceptions that mean bad input when they escape before a command starts computing (argument and file checks).
+INPUT_ERRORS = (ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError)
+
+#: A sweep's (and a table's, a study's) run outcome -> its exit code: the inverse of OUTCOME.
+CODE_OF_OUTCOME = {outcome: code for code, outcome in OUTCOME.items()}
+
+
+def outcome_of_status(status: str) -> str:
+    """A run's outcome as a sweep counts it (``ok``, ``stopped``, ``failed``) from its status string; a run cut
+    short by an interrupt inside a worker counts as failed (it is run again on resume)."""
+    code = code_for_status(status)
+    return OUTCOME[code] if code in (OK, SAFETY_STOP) else "failed"
+
+
+def code_for_exception(exc: BaseException, *, computing: bool = False) -> int:
+    """The exit code of an exception that ended a command (the one mapping of the CLI):
+
+    - SIGINT / SIGTERM (KeyboardInterrupt): INTERRUPTED;
+    - an error that carries its code (``rthm_mj.errors.RthmError.exit_code``) keeps it, except that bad input is
+      only what is found before computing: once ``computing``, it is a RUNTIME_FAILURE;
+    - ValueError and file errors (INPUT_ERRORS): BAD_INPUT before computing, RUNTIME_FAILURE once computing;
+    - anything else: RUNTIME_FAILURE.
+    """
+    if isinstance(exc, KeyboardInterrupt):
+        return INTERRUPTED
+    code = getattr(exc, "exit_code", None)
+    if not isinstance(code, int) or isinstance(code, bool):
+        code = BAD_INPUT if isinstance(exc, INPUT_ERRORS) else RUNTIME_FAILURE
+    if code == BAD_INPUT and computing:
+        return RUNTIME_FAILURE
+    return code
+
+
 def worst(codes) -> int:
     """The exit code of several outcomes: the most serious one (interrupted > failed > stopped > ok)."""
     order = (OK, SAFETY_STOP, RUNTIME_FAILURE, BAD_INPUT, INTERRUPTED)

@@ -90,7 +90,9 @@ class Rotor(Protocol):
 
 class Compensator(Protocol):
     """A delay compensator (``rthm_mj.compensation``): the motor command from the desired force of the next
-    exchange and the latest measured force (model scale, N)."""
+    exchange and the latest measured force (model scale, N). ``estimates``: what it logs, name -> finite float,
+    the same names at every exchange (recorded as ``Comp.<name>``; a value that is not finite has its channel
+    left out, see ``_EstimateChannels``)."""
 
     estimates: dict[str, float]
 
@@ -190,6 +192,47 @@ class SafetyMonitor:
         return None
 
 
+class _EstimateChannels:
+    """The compensator's estimates into their channels ``Comp.<name>``: the one place they are written, and the
+    one check that they are finite. An estimate that is ever not finite (NaN, inf: not defined for the present
+    parameters) or not a number is never written: its channel is left out of the record, with one warning, and
+    ``meta["estimates_left_out"]`` names it, the number of exchanges and the first time (so a record never
+    carries a NaN silently). An estimate that appears after the first exchange has no channel: named there too."""
+
+    def __init__(self, compensator: Compensator | None):
+        self.names = () if compensator is None else tuple(f"Comp.{k}" for k in compensator.estimates)
+        self.compensator = compensator
+        self.left_out: dict[str, dict] = {}
+
+    def write(self, data: dict, i: int, time_s: float) -> None:
+        for k, v in self.compensator.estimates.items():
+            name = f"Comp.{k}"
+            try:
+                x = float(v)
+            except (TypeError, ValueError):
+                x = math.nan
+            if name in data and math.isfinite(x):
+                data[name][i] = x
+                continue
+            note = self.left_out.get(name)
+            if note is None:
+                why = "not finite" if name in data else "appeared after the first exchange"
+                note = self.left_out[name] = {"reason": why, "first_t_s": time_s, "exchanges": 0, "value": str(v)}
+            note["exchanges"] += 1
+
+    def finish(self, data: dict, meta: dict) -> None:
+        if not self.left_out:
+            return
+        for name in self.left_out:
+            data.pop(name, None)
+        meta["estimates_left_out"] = self.left_out
+        warnings.warn(
+            "compensator estimate channels left out of the record (not finite): "
+            + ", ".join(f"{k} ({v['reason']} from t = {v['first_t_s']:.3f} s)" for k, v in self.left_out.items()),
+            stacklevel=3,
+        )
+
+
 class _Recorder:
     """Preallocated columnar record; rows are written in place (no per-step allocation)."""
 
@@ -230,7 +273,8 @@ def run_loop(
     the record holds every exchange completed before it."""
     ideal = compensator is None
     meta = dict(meta or {})
-    est_names = () if ideal else tuple(f"Comp.{k}" for k in compensator.estimates)
+    estimates = _EstimateChannels(compensator)
+    est_names = estimates.names
     clean = not ideal and hasattr(phys, "load_cell_clean_N")  # the simulated rig knows its noise-free reading
     rec = _Recorder(n_steps, est_names + (("FMeasClean_[N]",) if clean else ()))
     body_names = tuple(getattr(phys, "body_names", ()))
@@ -255,13 +299,14 @@ def run_loop(
             meta,
             scale,
             float(initial_force_N),
-            est_names,
+            estimates,
             clean,
         )
     except KeyboardInterrupt:
         status = f"interrupted at t = {_time_of(rec):.3f} s (model)"
     except Exception as exc:  # a piece failed while computing: keep the record, say why
         status = f"failed at t = {_time_of(rec):.3f} s (model): {type(exc).__name__}: {exc}"
+    estimates.finish(rec.data, meta)
     record = rec.record(meta, status)
     stream.send(record, rec.n)
     return record
@@ -304,7 +349,7 @@ def _loop(
     meta,
     scale,
     f_prev,
-    est_names,
+    estimates,
     clean,
 ) -> str:
     """The exchanges (see the module docstring); returns the status. Exceptions propagate to ``run_loop``."""
@@ -384,9 +429,8 @@ def _loop(
             d["FMeasClean_[N]"][i] = phys.load_cell_clean_N
         aero_wall[i] = t_aero - t0
         phys_wall[i] = t_done - t_phys
-        if est_names:
-            for k, v in compensator.estimates.items():
-                d[f"Comp.{k}"][i] = v
+        if not ideal:
+            estimates.write(d, i, s.time_s)
         if body_pos is not None:
             phys.body_positions(out=body_pos[i])
         rec.n = i + 1

@@ -142,6 +142,8 @@ class HybridTestResult:
             # compute time per exchange of the test loop (rthm_mj.timing)
             "timing": loop_timing(self.test),
             "config": self.config,
+            # compensator estimate channels that were not finite and so left out of the record (rthm_mj.hybrid)
+            **({"estimates_left_out": lo} if (lo := self.test.meta.get("estimates_left_out")) else {}),
         }
 
     def write(self, out_dir: str | Path) -> Path:

@@ -31,6 +31,7 @@ from rthm_mj.objects import SYNC_QUANTITIES
 from rthm_mj.physical import PhysicalSubstructure
 from rthm_mj.result import HybridTestResult, RunRecord
 from rthm_mj.scaling import FROUDE_90
+from rthm_mj.setup_phase import check_compensator, compensator_params, setup_failed
 from rthm_mj.tower.build import build_tower
 from rthm_mj.tower.modal import modal_analysis
 from rthm_mj.tower.params import LoadingParams, TowerParams
@@ -177,8 +178,7 @@ def make_physical(cfg: TestConfig, tower_model, noisy: bool):
 
 
 def make_compensator(cfg: TestConfig, ident: Identification | None):
-    params = dict(cfg.compensator_params)
-    params.setdefault("force_limit", cfg.force_limit_N)
+    params = compensator_params(cfg)
     # the factory turns an unknown parameter name into a ValueError naming the compensator
     try:
         return build_compensator(
@@ -326,6 +326,7 @@ def run_test(
     result."""
     t0 = time.perf_counter()
     check_duration_for_metrics(cfg)
+    check_compensator(cfg)  # its parameters, before the rig runs (bad input)
     wind = make_wind(cfg) if wind is None else wind
     try:
         rotor = make_rotor(cfg, wind)
@@ -339,13 +340,16 @@ def run_test(
             ident = identify(cfg, rig, f0, broadband)
         if edit_identification is not None:
             ident = edit_identification(ident)
-        comp = make_compensator(cfg, ident)
-        phys.reset(preload_N=f0)
-        comp.reset()
     except RthmError:
         raise
     except Exception as exc:  # nothing is recorded yet: a runtime failure with its reason
         raise RunFailedError(f"setting up the test failed: {type(exc).__name__}: {exc}") from exc
+    try:  # computing has started (the identification ran): any failure here is a runtime failure, never bad input
+        comp = make_compensator(cfg, ident)
+        phys.reset(preload_N=f0)
+        comp.reset()
+    except Exception as exc:
+        return setup_failed(cfg, ident, exc, time.perf_counter() - t0)
     meta = {
         "run": "test",
         "load_case": cfg.name,

@@ -103,7 +103,7 @@ def test_missing_model_file_is_one_error_line(capsys, monkeypatch):
 
     tune_tower.cache_clear()
     monkeypatch.setattr(mjcf, "SKELETON", "no_such_tower.xml")
-    assert main(["modal", "--segments", "3"]) == 2
+    assert main(["modal", "--segments", "3"]) == 4  # a file of the installation missing: not bad input of the user
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "model file not found" in err[0] and "no_such_tower.xml" in err[0]
     tune_tower.cache_clear()

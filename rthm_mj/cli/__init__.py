@@ -16,7 +16,15 @@ import sys
 
 from rthm_mj import __version__
 from rthm_mj.errors import ConfigError, RthmError
-from rthm_mj.exitcodes import BAD_INPUT, INTERRUPTED, OK, RUNTIME_FAILURE, help_text, sigterm_as_interrupt
+from rthm_mj.exitcodes import (
+    BAD_INPUT,
+    INTERRUPTED,
+    OK,
+    RUNTIME_FAILURE,
+    code_for_exception,
+    help_text,
+    sigterm_as_interrupt,
+)
 
 # Order shown in ``rthm --help``; each is a module rthm_mj/cli/<name>.py.
 SUBCOMMANDS = (
@@ -35,9 +43,6 @@ SUBCOMMANDS = (
     "benchmark",
     "fit_actuator",
 )
-
-#: Exceptions that mean bad input when they escape before a command starts computing (argument and file checks).
-INPUT_ERRORS = (ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -99,8 +104,6 @@ def main(argv: list[str] | None = None) -> int:
         _refuse_empty_strings(args)
         with sigterm_as_interrupt():
             rc = args.func(args)
-    except RthmError as exc:
-        return fail(str(exc), exc.exit_code)
     except KeyboardInterrupt:
         if as_json:
             _print_error_json("interrupted", INTERRUPTED)
@@ -110,10 +113,12 @@ def main(argv: list[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return OK
-    except INPUT_ERRORS as exc:  # the commands check their input before computing: these are input errors
-        return fail(str(exc), BAD_INPUT)
-    except Exception as exc:  # anything else is a failure of ours while computing: one line, exit 4
-        return fail(f"{type(exc).__name__}: {exc} (RTHM_DEBUG=1 shows the traceback)", RUNTIME_FAILURE)
+    except Exception as exc:  # one mapping (rthm_mj.exitcodes.code_for_exception): the commands check their
+        # input before computing and wrap what follows in rthm_mj.errors.computing (which turns a late
+        # "bad input" into RunFailedError): what escapes here is bad input, or a failure of ours (exit 4)
+        code = code_for_exception(exc)
+        ours = not isinstance(exc, RthmError) and code == RUNTIME_FAILURE
+        return fail(f"{type(exc).__name__}: {exc} (RTHM_DEBUG=1 shows the traceback)" if ours else str(exc), code)
     return int(rc or 0)
 
 

@@ -43,7 +43,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from rthm_mj.errors import ConfigError
+    from rthm_mj.errors import ConfigError, computing
 
     if args.openfast_curve:
         if args.wind is not None or args.rpm is not None or args.pitch is not None or args.operating_point:
@@ -55,7 +55,8 @@ def run(args) -> int:
         from rthm_mj.aero.operating_point import format_comparison, openfast_comparison
         from rthm_mj.aero.turbine import load_turbine
 
-        rows = openfast_comparison(load_turbine(), np.arange(5.0, 25.01, 1.0))
+        with computing():
+            rows = openfast_comparison(load_turbine(), np.arange(5.0, 25.01, 1.0))
         if args.json:
             print_json({"rows": rows})
         else:
@@ -69,11 +70,22 @@ def run(args) -> int:
     elif args.rpm is None or args.pitch is None:
         raise ConfigError("give --rpm and --pitch, or --operating-point")
 
-    from rthm_mj.aero.bem import rotor_loads
-    from rthm_mj.aero.operating_point import operating_point
     from rthm_mj.aero.turbine import load_turbine
 
-    turbine = load_turbine(args.blade_file, args.airfoil_dir, aerodyn_file=args.aerodyn_file)
+    turbine = load_turbine(args.blade_file, args.airfoil_dir, aerodyn_file=args.aerodyn_file)  # checks the files
+    with computing():
+        out = _loads(args, turbine)
+    if args.json:
+        print_json(out)
+        return 0
+    _print_loads(out)
+    return 0
+
+
+def _loads(args, turbine) -> dict:
+    from rthm_mj.aero.bem import rotor_loads
+    from rthm_mj.aero.operating_point import operating_point
+
     if args.operating_point:
         op = operating_point(turbine, args.wind)
         out = {
@@ -100,9 +112,10 @@ def run(args) -> int:
             "rotor_speed_rpm": ld.rotor_speed_rpm,
             "pitch_deg": ld.pitch_deg,
         }
-    if args.json:
-        print_json(out)
-        return 0
+    return out
+
+
+def _print_loads(out: dict) -> None:
     units = {
         "wind_mps": "m/s",
         "thrust_N": "N",
@@ -117,4 +130,3 @@ def run(args) -> int:
             print(f"{key:16s} {val:14.6g} {units.get(key, '-')}")
         else:
             print(f"{key:16s} {val:>14s}")
-    return 0

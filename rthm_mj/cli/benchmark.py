@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 
 from rthm_mj.cli._common import float_in, int_in, print_json
+from rthm_mj.exitcodes import OK, SAFETY_STOP, worst
 
 
 def _controllers(text: str) -> list[str]:
@@ -73,10 +74,32 @@ def _line(row: dict) -> str:
 
 
 def run(args) -> int:
+    """Output folder checked first (exit 2); a controller whose run diverged is a safety stop (exit 3), by the
+    one convention (rthm_mj.exitcodes)."""
     from pathlib import Path
 
-    from rthm_mj.scenarios.rths.controllers import identify_loop
+    from rthm_mj.atomic import check_output_dir
+    from rthm_mj.errors import computing
     from rthm_mj.scenarios.rths.criteria import NAMES
+
+    check_output_dir(args.out)
+    with computing():
+        out, rows, first = _compute(args)
+    if args.out:
+        from rthm_mj.atomic import write_text_atomic
+        from rthm_mj.jsonio import dumps
+        from rthm_mj.viz.rths_figures import write_benchmark_figures
+
+        with computing():
+            Path(args.out).mkdir(parents=True, exist_ok=True)
+            write_text_atomic(Path(args.out) / "criteria.json", dumps(out) + "\n")
+            write_benchmark_figures(first, args.out)
+    _print(args, out, rows, NAMES)
+    return worst(OK if r["completed"] else SAFETY_STOP for r in rows)
+
+
+def _compute(args):
+    from rthm_mj.scenarios.rths.controllers import identify_loop
     from rthm_mj.scenarios.rths.study import compare_published, rank, robustness, run_one
 
     ident = identify_loop(seed=args.seed) if any(c != "sample" for c in args.controller) else None
@@ -110,13 +133,10 @@ def run(args) -> int:
             out["ranking_perturbed"] = [
                 r["controller"] for r in sorted(rows, key=lambda r: r["perturbed"]["score_mean"])
             ]
-    if args.out:
-        from rthm_mj.jsonio import dumps
-        from rthm_mj.viz.rths_figures import write_benchmark_figures
+    return out, rows, first
 
-        Path(args.out).mkdir(parents=True, exist_ok=True)
-        (Path(args.out) / "criteria.json").write_text(dumps(out) + "\n")
-        write_benchmark_figures(first, args.out)
+
+def _print(args, out: dict, rows: list[dict], NAMES) -> None:
     if args.json:
         print_json(out)
     else:
@@ -136,4 +156,3 @@ def run(args) -> int:
         print("J1 in ms, J2..J9 in %, score = mean of J2..J9; JSON with --json")
         if args.out:
             print(f"wrote {args.out}: criteria.json, tracking.png, floors.png")
-    return 0 if all(r["completed"] for r in rows) else 3

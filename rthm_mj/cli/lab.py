@@ -122,6 +122,7 @@ def _config(args):
 def lab_run(args) -> int:
     from rthm_mj.atomic import check_output_dir
     from rthm_mj.cli.run import format_metrics
+    from rthm_mj.errors import RunFailedError
     from rthm_mj.exitcodes import code_for_status
     from rthm_mj.lab.client import LabRig, LinkError, LinkLimits
     from rthm_mj.lab.net import parse_address
@@ -148,7 +149,7 @@ def lab_run(args) -> int:
         with LabRig(rig_addr, cfg.dt_exchange_s, listen=listen, limits=limits, allow_remote=args.allow_remote) as rig:
             result = run_lab_test(cfg, rig, sink=sink)
     except LinkError as exc:
-        return _fail(args, f"rthm lab run: {exc}", 4)
+        raise RunFailedError(f"lab link: {exc}") from exc
     finally:
         if sink is not None:
             sink.close()
@@ -191,13 +192,6 @@ def format_link(link: dict) -> str:
             f"{ms(link['latency']['median_ms'])}",
         ]
     )
-
-
-def _fail(args, message: str, rc: int) -> int:
-    if args.json:
-        print_json({"error": message})
-    print(message, file=sys.stderr)
-    return rc
 
 
 def lab_emulate(args) -> int:

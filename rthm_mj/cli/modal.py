@@ -112,7 +112,10 @@ _TABLE = (
 
 
 def run(args) -> int:
-    rep = modal_report(args.segments, args.target_hz, args.damping)
+    from rthm_mj.errors import computing
+
+    with computing():  # the flags were range-checked by argparse
+        rep = modal_report(args.segments, args.target_hz, args.damping)
     if args.json:
         print_json(rep)
         return 0

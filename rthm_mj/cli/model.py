@@ -22,7 +22,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from rthm_mj.atomic import check_output_file, write_text_atomic
-    from rthm_mj.errors import RthmError
+    from rthm_mj.errors import RthmError, computing
     from rthm_mj.tower.build import build_tower
     from rthm_mj.tower.params import LoadingParams, TowerParams
 
@@ -33,8 +33,9 @@ def run(args) -> int:
         raise RthmError(f"--out: folder {out.parent} does not exist")
     check_output_file(out)
     tower = TowerParams(segments=args.segments, target_f1_hz=args.target_hz, damping_ratio=args.damping)
-    tm = build_tower(tower, None if args.tower_only else LoadingParams())
-    write_text_atomic(out, tm.xml)
+    with computing():
+        tm = build_tower(tower, None if args.tower_only else LoadingParams())
+        write_text_atomic(out, tm.xml)
     what = "tower alone" if args.tower_only else "tower with loading hardware"
     print(f"wrote {out} ({what}, {args.segments} segments, f1 = {tm.tuning.f1_tuned_hz:.4f} Hz)")
     return 0

@@ -81,7 +81,7 @@ def run(args) -> int:
             seed=spec.seed,
             distributions=spec.distributions,
         )
-    _, summary = run_robustness(
+    report, summary = run_robustness(
         spec, args.out, workers=args.workers, scheduler=args.scheduler, progress=False if args.json else None
     )
     out = Path(args.out)
@@ -92,4 +92,4 @@ def run(args) -> int:
     else:
         print(format_summary(summary))
         print(f"wrote {out / 'robustness.json'}, {fig}", file=sys.stderr)
-    return 0
+    return report.exit_code  # as rthm sweep: 3 if some rig's test was stopped by a safety limit, 4 if one failed

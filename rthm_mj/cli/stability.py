@@ -69,17 +69,22 @@ def format_report(d: dict) -> str:
 def run(args) -> int:
     from rthm_mj.config import COMPENSATORS
     from rthm_mj.config_load import load_config
+    from rthm_mj.errors import computing
     from rthm_mj.loadcases import DEFAULT_LC, load_case
-    from rthm_mj.stability import analyse
+    from rthm_mj.setup_phase import check_compensator
+    from rthm_mj.stability import analyse, with_compensator
 
     cfg = load_config(args.config) if args.config else load_case(args.lc or DEFAULT_LC)
     # default: every compensator that builds without parameters ("poly" needs its order: --config)
     names = list(dict.fromkeys(args.compensator)) if args.compensator else [c for c in COMPENSATORS if c != "poly"]
-    report = analyse(cfg, names, grid_step_s=args.grid_ms / 1e3).as_dict(with_poles=args.poles)
-    if args.free_decay:
-        from rthm_mj.free_decay import free_decay_table
+    for name in names:  # the compensators' parameters, before computing
+        check_compensator(with_compensator(cfg, name))
+    with computing():
+        report = analyse(cfg, names, grid_step_s=args.grid_ms / 1e3).as_dict(with_poles=args.poles)
+        if args.free_decay:
+            from rthm_mj.free_decay import free_decay_table
 
-        report["free_decay"] = {r.compensator: r.as_dict() for r in free_decay_table(cfg, names)}
+            report["free_decay"] = {r.compensator: r.as_dict() for r in free_decay_table(cfg, names)}
     if args.json:
         print_json(report)
     else:

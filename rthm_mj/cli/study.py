@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 
 from rthm_mj.cli._common import in_range_arg, int_in, print_json
+from rthm_mj.cli.study_interlock import register_interlock
 
 
 def _register_compensators(sub) -> None:
@@ -134,7 +135,7 @@ def _streamer(sink, chunk: int = 2000):
     return on_algorithm
 
 
-STUDIES = {"compensators": _register_compensators}
+STUDIES = {"compensators": _register_compensators, "interlock": register_interlock}
 
 
 def register(subparsers) -> None:

@@ -54,18 +54,26 @@ def run(args) -> int:
     import sys
 
     from rthm_mj.atomic import check_output_dir
+    from rthm_mj.errors import computing
     from rthm_mj.exitcodes import code_for_status, worst
+    from rthm_mj.loadcases import TABLE5, load_case
     from rthm_mj.table import compute_table, format_table
+    from rthm_mj.virtual_test import check_duration_for_metrics, check_kaimal_duration
 
     check_output_dir(args.out)
-    rows = compute_table(
-        args.duration,
-        args.lc,
-        args.out,
-        progress=lambda msg: print(msg, file=sys.stderr),
-        workers=args.workers,
-        write=write_load_case,
-    )
+    for lc in args.lc or sorted(TABLE5):  # what each run would refuse, before any runs
+        cfg = load_case(lc) if args.duration is None else load_case(lc, duration_full_s=args.duration)
+        check_duration_for_metrics(cfg)
+        check_kaimal_duration(cfg)
+    with computing():
+        rows = compute_table(
+            args.duration,
+            args.lc,
+            args.out,
+            progress=lambda msg: print(msg, file=sys.stderr),
+            workers=args.workers,
+            write=write_load_case,
+        )
     rc = worst(code_for_status(s["status"]) for by_comp in rows.values() for s in by_comp.values())
     if args.json:
         print_json({"load_cases": {f"LC{lc}": v for lc, v in rows.items()}, "exit_code": rc})

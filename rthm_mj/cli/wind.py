@@ -143,8 +143,8 @@ def _print_text(d: dict, verb: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from rthm_mj.aero.wind import kaimal_field, read_bts, write_bts
-    from rthm_mj.atomic import atomic_path, check_output_file
+    from rthm_mj.aero.wind import read_bts
+    from rthm_mj.atomic import check_output_file
     from rthm_mj.errors import ConfigError
 
     if args.info is not None:
@@ -159,30 +159,41 @@ def run(args: argparse.Namespace) -> int:
         if missing:
             raise ConfigError(f"generating a wind file needs {', '.join(missing)} (or use --info FILE.bts)")
         check_output_file(args.out)
-        field = kaimal_field(
-            args.mean,
-            args.ti,
-            args.duration,
-            args.dt,
-            args.seed,
-            ny=args.ny,
-            nz=args.nz,
-            grid_width_m=args.grid_width,
-            grid_height_m=args.grid_height,
-            hub_height_m=args.hub_height,
-            shear_exponent=args.shear,
-            rotor_diameter_m=args.rotor_diameter,
-            scaling=args.scaling,
-        )
-        with atomic_path(args.out) as tmp:
-            write_bts(field, tmp)
-        # Report what the file holds (after int16 quantisation), as --info would.
-        summary = _summary(read_bts(args.out), args.out)
-        summary["seed"] = args.seed
-        summary["scaling"] = args.scaling
+        summary = _generate(args)
         verb = "wrote"
     if args.json:
         print_json(summary)
     else:
         _print_text(summary, verb)
     return 0
+
+
+def _generate(args) -> dict:
+    """Generate (kaimal_field checks its parameters first: bad input) and write the file (computing)."""
+    from rthm_mj.aero.wind import kaimal_field, read_bts, write_bts
+    from rthm_mj.atomic import atomic_path
+    from rthm_mj.errors import computing
+
+    field = kaimal_field(
+        args.mean,
+        args.ti,
+        args.duration,
+        args.dt,
+        args.seed,
+        ny=args.ny,
+        nz=args.nz,
+        grid_width_m=args.grid_width,
+        grid_height_m=args.grid_height,
+        hub_height_m=args.hub_height,
+        shear_exponent=args.shear,
+        rotor_diameter_m=args.rotor_diameter,
+        scaling=args.scaling,
+    )
+    with computing():
+        with atomic_path(args.out) as tmp:
+            write_bts(field, tmp)
+        # Report what the file holds (after int16 quantisation), as --info would.
+        summary = _summary(read_bts(args.out), args.out)
+    summary["seed"] = args.seed
+    summary["scaling"] = args.scaling
+    return summary

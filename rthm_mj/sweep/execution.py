@@ -35,14 +35,13 @@ from typing import TextIO
 
 from rthm_mj.atomic import check_output_dir
 from rthm_mj.config_load import config_from_mapping
-from rthm_mj.errors import ConfigError, RthmError, RunFailedError
+from rthm_mj.errors import ConfigError, RthmError, RunFailedError, computing
 from rthm_mj.exitcodes import (
-    INTERRUPTED,
+    CODE_OF_OUTCOME,
     OK,
-    OUTCOME,
-    RUNTIME_FAILURE,
     SAFETY_STOP,
     code_for_status,
+    outcome_of_status,
     sigterm_as_interrupt,
     worst,
 )
@@ -60,9 +59,6 @@ from rthm_mj.sweep.storage import (
     write_index,
     write_run,
 )
-
-#: exit code of a sweep by the worst outcome among its runs
-_STATUS_CODE = {"ok": OK, "stopped": SAFETY_STOP, "failed": RUNTIME_FAILURE}
 
 
 # --------------------------------------------------------------------------------------------------- workers
@@ -92,13 +88,12 @@ def execute_run(task: dict) -> dict:
         cfg = config_from_mapping(task["config"], source=task["run_id"])
         result = run_fn(cfg)
         result.write(run_dir)  # the record, also of a stopped or failed test
-        code = code_for_status(result.status)
         row.update(
-            status=OUTCOME.get(code, "failed") if code != INTERRUPTED else "failed",
+            status=outcome_of_status(result.status),
             test_status=result.status,
             metrics=_small_metrics(result.metrics),
         )
-        if code not in (OK, SAFETY_STOP):
+        if code_for_status(result.status) not in (OK, SAFETY_STOP):
             row["error"] = result.status
     except Exception as exc:  # recorded, the sweep goes on
         row["error"] = f"{type(exc).__name__}: {exc}"
@@ -205,7 +200,7 @@ class SweepReport:
     @property
     def exit_code(self) -> int:
         """The CLI's exit code for this sweep: 4 if any run failed, else 3 if any test was stopped, else 0."""
-        return worst(_STATUS_CODE[s] for s, n in self.counts.items() if n)
+        return worst(CODE_OF_OUTCOME[s] for s, n in self.counts.items() if n)
 
     def summary(self) -> dict:
         return {
@@ -295,8 +290,8 @@ def _run_locked(spec, out, runs_dir, workers, scheduler, run_fn, retry_failed, p
     # runs that share a reference (same wind, rotor, reference tower...) go to one worker, one after another:
     # it simulates that reference once (rthm_mj.shared_reference)
     groups = [[tasks[i] for i in g] for g in group_by_reference([t["config"] for t in tasks])]
-    try:
-        with sigterm_as_interrupt():
+    try:  # the folder, lock and runs are checked: computing (a late "bad input" is a runtime failure)
+        with computing(), sigterm_as_interrupt():
             if scheduler is not None:
                 _run_dask(groups, scheduler, on_row)
             elif workers == 1:
