@@ -268,3 +268,52 @@ def test_benchmark_exit_code_follows_the_convention(monkeypatch, capsys):
     assert main(["benchmark", "rths", "--controller", "none", "--duration", "1", "--json"]) == SAFETY_STOP
     capsys.readouterr()
     assert OK == 0
+
+
+# ------------------------------------------------------------------ 4. interlock calibration
+def _limits_only(which: str, value: float):
+    from rthm_mj.hybrid import SafetyLimits
+
+    off = {f: math.inf for f in ("tracking_limit_N", "error_rms_limit_N", "oscillation_limit_N")}
+    off[which] = value
+    return SafetyLimits(**off)
+
+
+def test_interlock_statistics_are_the_monitors_own_trip_levels():
+    """Each statistic is the level at which the monitor itself (replayed) starts to trip: just below it trips,
+    just above it does not (a random error with a burst and a ringing episode)."""
+    from rthm_mj.hybrid import SafetyLimits
+    from rthm_mj.studies.interlock import replay, statistics
+
+    rng = np.random.default_rng(4)
+    n, dt = 800, 0.01
+    f_des = np.sin(np.arange(n) * 0.05)
+    err = 0.05 * rng.standard_normal(n)
+    err[300:330] += 0.7  # a sustained burst (0.3 s)
+    err[500:560] += 0.6 * np.sign(np.sin(np.arange(60) * 1.3))  # ringing
+    stats = statistics(f_des + err, f_des, SafetyLimits(), dt)
+    for stat, field in (
+        ("sustained_N", "tracking_limit_N"),
+        ("rms_N", "error_rms_limit_N"),
+        ("oscillation_N", "oscillation_limit_N"),
+    ):
+        level = stats[stat]
+        assert level > 0.1
+        assert replay(f_des + err, f_des, _limits_only(field, level * 0.99), dt) is not None, stat
+        assert replay(f_des + err, f_des, _limits_only(field, level * 1.01), dt) is None, stat
+
+
+def test_interlock_study_tells_a_tracking_run_from_a_diverging_one():
+    """LC2 at 12 s: ``none`` tracks and the configured monitor leaves it alone; the issue's ``q = 100`` does not
+    track (its command reaches the actuator limit) and is stopped within half a second (model time)."""
+    from rthm_mj.hybrid import SafetyLimits
+    from rthm_mj.studies.interlock import divergent_cases, grid_cases, run_study, summarise
+
+    cases = grid_cases((2,), ("none",), (1,), (1.0,), 12.0) + divergent_cases(12.0)[:1]
+    rows = run_study(cases)
+    ok, bad = rows
+    assert ok["tracks"] and ok["trip_t_s"] is None
+    assert not bad["tracks"] and bad["trip_t_s"] is not None and bad["trip_t_s"] < 0.5
+    s = summarise(rows, SafetyLimits())
+    assert s["false_trips"] == 0 and s["missed"] == 0
+    assert all(m["false_trip_margin"] > 1 for m in s["margins"].values())

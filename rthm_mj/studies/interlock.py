@@ -77,12 +77,13 @@ def grid_cases(
 
 def divergent_cases(duration_full_s=60.0, seed=2) -> list[Case]:
     """Tests built to go wrong (LC2): the issue's ``[compensator] q = 100`` (``adaptive``, which completed with
-    thrust J1 289 % before the windowed interlocks), ``none`` beyond its critical delay (86 ms predicted by
-    ``rthm stability``: 150 ms), poly3 at 40 ms, and the literal ``adaptive-paper`` (documented to diverge)."""
+    thrust J1 289 % before the windowed interlocks), ``none`` far beyond its critical delay (86 ms predicted by
+    ``rthm stability``; 200 ms, the largest transport delay accepted: a slow aeroelastic growth with a small
+    force error), poly3 at 40 ms, and the literal ``adaptive-paper`` (documented to diverge)."""
     base = load_case(2, duration_full_s=duration_full_s, seed=seed)
     return [
         Case("LC2 adaptive q = 100", base.replace(compensator="adaptive", compensator_params={"q": 100}), "divergent"),
-        Case("LC2 none, 150 ms delay", base.replace(compensator="none", transport_delay_s=0.15), "divergent"),
+        Case("LC2 none, 200 ms delay", base.replace(compensator="none", transport_delay_s=0.2), "divergent"),
         Case("LC2 poly3, 40 ms delay", base.replace(compensator="poly3", transport_delay_s=0.04), "divergent"),
         Case("LC2 adaptive-paper", base.replace(compensator="adaptive-paper"), "divergent"),
     ]
@@ -153,8 +154,16 @@ def statistics(f_meas, f_des, limits: SafetyLimits, dt: float) -> dict:
 THRESHOLD_OF = {"sustained_N": "tracking_limit_N", "rms_N": "error_rms_limit_N", "oscillation_N": "oscillation_limit_N"}
 
 
-def ground_truth(test, cfg: TestConfig) -> tuple[bool, str]:
-    """(tracks, why) of a free run (see the module docstring)."""
+def _amplitude(x) -> float:
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    return float(np.max(np.abs(x - np.median(x)))) if x.size else 0.0
+
+
+def ground_truth(test, cfg: TestConfig, reference=None) -> tuple[bool, str]:
+    """(tracks, why) of a free run (see the module docstring); with its ``reference``, a tower-top motion more
+    than twice the reference's (a loop that adds energy, e.g. a delay beyond the critical one) does not track
+    either, even while the force error stays small."""
     if not test.completed:
         return False, f"free run {test.status}"
     cmd = np.abs(test["FCmd_[N]"])
@@ -165,6 +174,10 @@ def ground_truth(test, cfg: TestConfig) -> tuple[bool, str]:
     rms, std = float(np.sqrt(np.mean(err**2))), float(np.std(test["FDes_[N]"][k0:]))
     if rms > std:
         return False, f"force error RMS {rms:.3f} N above the desired force's std {std:.3f} N"
+    if reference is not None and reference.n:
+        a, b = _amplitude(test["TTDspFA_[m]"][k0:]), _amplitude(reference["TTDspFA_[m]"][k0 : test.n])
+        if a > 2.0 * b:
+            return False, f"tower-top motion {a:.3g} m above twice the reference's {b:.3g} m (full scale)"
     return True, f"force error RMS {rms:.3f} N, desired force std {std:.3f} N"
 
 
@@ -182,7 +195,7 @@ def run_case(case: Case, store: ReferenceStore | None = None) -> dict:
     finite = np.isfinite(f_meas) & np.isfinite(f_des)
     n = int(np.argmin(finite)) if not finite.all() else test.n  # the monitor sees the finite prefix
     f_meas, f_des = f_meas[:n], f_des[:n]
-    tracks, why = ground_truth(test, case.cfg)
+    tracks, why = ground_truth(test, case.cfg, res.reference)
     trip = replay(f_meas, f_des, limits, dt)
     t = test["Time_[s]"]
     return {
