@@ -33,6 +33,7 @@ from rthm_mj.compensation.loading_fit import (
     inverse_error,
     inverse_fir,
 )
+from rthm_mj.compensation.preview_inverse_linear import LookAheadFilter, lookahead_filter
 
 
 def _record(broadband):
@@ -174,6 +175,11 @@ class PreviewInverseCompensator(Compensator):
         self._put(D, desired_next)  # the real f_{i+1} replaces its preview
         start = (self._pos + 1) % n
         return float(np.dot(self._g_rev, self._buf[start : start + n]))
+
+    def linear_lookahead(self) -> LookAheadFilter:
+        """The command as a linear filter of the desired force and of the previews, at the identified parameters
+        (``compensation.preview_inverse_linear``: for a linear stability analysis of the loop)."""
+        return lookahead_filter(self)
 
     def _estimates(self) -> dict[str, float]:
         return {"inverse_error": self.inverse_error, "model_delay_steps": self.model_delay_steps}

@@ -6,10 +6,15 @@ The loop, linearised about the load case's operating point (model scale, SI, mod
 * the rotor: a change v of the tower-top velocity changes the thrust by -c_aero v (the relative wind falls as
   the top moves downwind), c_aero = dT/dV_rel from the BEM at the operating point's rotor speed and pitch
   (quasi-steady: the rotor speed and the pitch respond far slower than the tower mode); at model scale
-  c = c_aero / lambda^2.5 (damping, N s/m);
+  c = c_aero / lambda^2.5 (damping, N s/m); its previews (``preview-inverse``) likewise, at the extrapolated
+  velocity (``rthm_mj.stability_loop``);
+* the rate sensors as the test reads them (``rate_sensors``; the default "derived": the tower-top velocity and
+  acceleration differentiated from the displacement by the rig's 7-sample cubic Savitzky-Golay filter, its lag
+  and gain at every frequency included: ``rthm_mj.stability_loop.rate_sensor_model``);
 * the exchange: the velocity read at t_k gives the desired force f_{k+1} = -c v_k, the compensator's command
-  c_{k+1} = B(q^-1) / A(q^-1) f_{k+1} (``Compensator.linear_filter``: its identified parameters) is held over
-  [t_k, t_k + dt) (zero-order hold);
+  c_{k+1} = B(q^-1) / A(q^-1) f_{k+1} (``Compensator.linear_filter``: its identified parameters; for
+  ``preview-inverse`` ``linear_lookahead``: the desired force and the previews through the rational form of its
+  inverse) is held over [t_k, t_k + dt) (zero-order hold);
 * the loading system: transport delay tau, first-order force lag T, and the rod + link + tower mechanics from the
   MuJoCo model linearised as ``rthm_mj.tower.modal`` does (M, K, C of the fore-aft plane with the rod's slide;
   the link's stiffness and damping are in K and C) (against MuJoCo's semi-implicit Euler at 0.5 ms the sampled
@@ -25,7 +30,10 @@ closed-loop matrix lies inside the unit circle.
 Critical delay: the smallest transport delay in the allowed range (0 to 0.2 s, whole physics steps) at which the
 loop is unstable, with the compensator identified on the loading system with that delay (as a lab re-identifies
 after a change of its rig), found on a coarse grid and refined by bisection on the physics-step grid. A loop that
-goes unstable and stable again within one coarse step would be missed (the grid step is reported).
+goes unstable and stable again within one coarse step would be missed (the grid step is reported). A compensator
+that cannot be built at a delay (its identification refused: e.g. an unstable fitted model) is no loop there: the
+report lists those delays. The tower mode of a loop is the pole pair near the rig's first frequency that a force
+on the rig excites most at the tower top (``tower_mode_of``).
 """
 
 from __future__ import annotations
@@ -42,9 +50,11 @@ from scipy import signal
 from rthm_mj.aero.bem import rotor_loads
 from rthm_mj.aero.operating_point import operating_point
 from rthm_mj.aero.turbine import load_turbine
+from rthm_mj.compensation.registry import NEEDS_BROADBAND
 from rthm_mj.config import TestConfig
 from rthm_mj.errors import RthmError
 from rthm_mj.identify import identify_loading_system
+from rthm_mj.stability_loop import feedback_path, ideal_velocity, loop_matrix, rate_sensor_model
 from rthm_mj.tower import names
 from rthm_mj.tower.build import TowerModel
 from rthm_mj.tower.modal import linearise
@@ -115,6 +125,7 @@ class RigModel:
     lag_s: float = 0.0
     dt_physics_s: float = 0.0  # MuJoCo's step (sample_rig integrates as MuJoCo does)
     minv_damping: np.ndarray | None = None  # M^-1 D, D the dofs' own damping (implicit in MuJoCo's Euler)
+    Cx: np.ndarray | None = None  # tower-top displacement x = Cx state (what the derived rate sensor differentiates)
 
     def mode_zeta(self, c_top: float) -> float:
         """Damping ratio of the first fore-aft mode of the tower alone with a dashpot c_top (N s/m) on the top
@@ -149,7 +160,9 @@ def rig_model(tm: TowerModel) -> RigModel:
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ K, -minv @ C]])
         B = np.concatenate([np.zeros(n), minv @ j_top])
         Cv = np.concatenate([np.zeros(n), j_top])
-        return RigModel(A, B, Cv, None, f1, False, n, 0.0, float(m.opt.timestep), minv @ np.diag(m.dof_damping[idx]))
+        Cx = np.concatenate([j_top, np.zeros(n)])
+        dmp = minv @ np.diag(m.dof_damping[idx])
+        return RigModel(A, B, Cv, None, f1, False, n, 0.0, float(m.opt.timestep), dmp, Cx)
     b = np.zeros(m.nv)
     b[m.joint(names.ROD_SLIDE).dofadr[0]] = m.actuator_gear[m.actuator(names.MOTOR).id, 0]
     b = b[idx]
@@ -158,6 +171,7 @@ def rig_model(tm: TowerModel) -> RigModel:
     k_l, c_l = float(m.tendon_stiffness[ten]), float(m.tendon_damping[ten])
     lag = tm.loading.force_lag_s
     Cv = np.concatenate([np.zeros(n), j_top])
+    Cx = np.concatenate([j_top, np.zeros(n)])
     Cf = np.concatenate([-k_l * j_l, -c_l * j_l])  # link compression: pushes the tower downwind
     if lag > 0:
         A = np.zeros((2 * n + 1, 2 * n + 1))
@@ -168,11 +182,12 @@ def rig_model(tm: TowerModel) -> RigModel:
         A[2 * n, 2 * n] = -1.0 / lag
         B = np.zeros(2 * n + 1)
         B[2 * n] = 1.0 / lag
-        Cv, Cf = np.append(Cv, 0.0), np.append(Cf, 0.0)
+        Cv, Cf, Cx = np.append(Cv, 0.0), np.append(Cf, 0.0), np.append(Cx, 0.0)
     else:
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ K, -minv @ C]])
         B = np.concatenate([np.zeros(n), minv @ b])
-    return RigModel(A, B, Cv, Cf, f1, True, n, lag, float(m.opt.timestep), minv @ np.diag(m.dof_damping[idx]))
+    dmp = minv @ np.diag(m.dof_damping[idx])
+    return RigModel(A, B, Cv, Cf, f1, True, n, lag, float(m.opt.timestep), dmp, Cx)
 
 
 # ---------------------------------------------------------------------------------- sampling and the loop
@@ -337,41 +352,8 @@ def closed_loop(
         out[n, :n] = Cv
         return out
     b, a = (np.ones(1), np.ones(1)) if filt is None else filt
-    Ac, Bc, Cc, Dc = signal.tf2ss(*_z_polys(b, a))
-    nc = Ac.shape[0]
-    Cc, Dc = np.atleast_2d(Cc), float(np.atleast_2d(Dc)[0, 0])
-    # state X = [x_k (n), xi_k (nc), u_{k-1}, ..., u_{k-N-1} (N + 1)]
-    nb = N + 1
-    size = n + nc + nb
-    out = np.zeros((size, size))
-    w = -gain * Cv  # f_{k+1} = w . x_k
-    # u_k = Cc xi_k + Dc w x_k
-    u_x, u_xi = Dc * w, Cc[0] if nc else np.zeros(0)
-    # the delayed inputs: u_{k-N} and u_{k-N-1} (u_{k-N} = u_k itself when N = 0)
-    if N == 0:
-        out[:n, :n] = phi + np.outer(g0, u_x)
-        out[:n, n : n + nc] = np.outer(g0, u_xi)
-    else:
-        out[:n, :n] = phi
-        out[:n, n + nc + N - 1] += g0  # u_{k-N} sits at buffer slot N - 1 (slot j holds u_{k-1-j})
-    out[:n, n + nc + N] += g1  # u_{k-N-1}
-    # compensator: xi_{k+1} = Ac xi_k + Bc f_{k+1}
-    if nc:
-        out[n : n + nc, n : n + nc] = Ac
-        out[n : n + nc, :n] = np.outer(Bc[:, 0], w)
-    # buffer shift: slot 0 <- u_k, slot j <- slot j - 1
-    out[n + nc, :n] = u_x
-    out[n + nc, n : n + nc] = u_xi
-    for j in range(1, nb):
-        out[n + nc + j, n + nc + j - 1] = 1.0
-    return out
-
-
-def _z_polys(b: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Numerator and denominator in powers of z (equal length) of B(z^-1) / A(z^-1)."""
-    b, a = np.atleast_1d(np.asarray(b, float)), np.atleast_1d(np.asarray(a, float))
-    n = max(b.size, a.size)
-    return np.pad(b, (0, n - b.size)), np.pad(a, (0, n - a.size))
+    path = feedback_path((np.asarray(b, float), np.asarray(a, float)), gain, ideal_velocity(Cv), dt)
+    return loop_matrix((phi, g0, g1, N), path)
 
 
 def spectral_radius(Acl: np.ndarray) -> float:
@@ -386,6 +368,27 @@ def mode_of(poles_z: np.ndarray, f_hz: float, dt: float) -> tuple[float, float]:
     s = np.log(z) / dt
     k = int(np.argmin(np.abs(s.imag - 2.0 * math.pi * f_hz)))
     return float(abs(s[k]) / (2.0 * math.pi)), float(-s[k].real / abs(s[k]))
+
+
+def tower_mode_of(Acl: np.ndarray, rig: RigModel, dt: float, band: float = 0.3) -> tuple[float, float, np.ndarray]:
+    """(frequency Hz, damping ratio, poles) of the closed loop's tower mode: among the pole pairs within +-``band``
+    of the rig's first frequency, the one the loop shows most, by the modal residue from a force on the rig (its
+    input B) to the tower-top displacement Cx. Nearest in frequency alone can pick a compensator pole that the rig
+    cancels: ``preview-inverse``'s inverse has a pole on the rig's antiresonance (|z| = 0.998 near the tower
+    mode, zeta ~0.01), which is neither excited by the rotor nor seen at the tower top."""
+    lam, V = np.linalg.eig(Acl)
+    n = rig.A.shape[0]
+    W = np.linalg.inv(V)
+    with np.errstate(divide="ignore", invalid="ignore"):  # the delay line's poles at z = 0: s = -inf
+        s = np.log(lam.astype(complex)) / dt
+    f = np.abs(s.imag) / (2.0 * math.pi)
+    pick = np.flatnonzero((lam.imag > 1e-12) & (np.abs(f - rig.f1_hz) <= band * rig.f1_hz))
+    if pick.size == 0 or rig.Cx is None:
+        hz, zeta = mode_of(lam, rig.f1_hz, dt)
+        return hz, zeta, lam
+    residue = np.abs(rig.Cx @ V[:n, pick]) * np.abs(W[pick, :n] @ rig.B)
+    k = int(pick[np.argmax(residue)])
+    return float(abs(s[k]) / (2.0 * math.pi)), float(-s[k].real / abs(s[k])), lam
 
 
 def filter_noise_gain(filt, n: int = 2048) -> float:
@@ -430,17 +433,24 @@ class CompensatorStability:
     noise_gain: float | None
     poles_z: np.ndarray | None = None
     note: str | None = None
+    #: frequency (Hz, model scale) of the pole that leaves the unit circle first, at the critical delay
+    critical_mode_hz: float | None = None
+    #: the delays of the search (s) at which the compensator could not be built (its identification refused)
+    refused_s: tuple[float, ...] = ()
 
     def as_dict(self, with_poles: bool = False) -> dict:
         ms = lambda v: None if v is None else v * 1e3
         out = {
             "critical_delay_ms": ms(self.critical_delay_s),
+            "critical_mode_hz": self.critical_mode_hz,
             "delay_margin_ms": ms(self.delay_margin_s),
             "tower_mode_zeta": self.tower_mode_zeta,
             "tower_mode_hz": self.tower_mode_hz,
             "spectral_radius": self.spectral_radius,
             "noise_gain": self.noise_gain,
         }
+        if self.refused_s:
+            out["refused_delays_ms"] = [round(t * 1e3, 6) for t in self.refused_s]
         if self.note:
             out["note"] = self.note
         if with_poles and self.poles_z is not None:
@@ -487,45 +497,57 @@ class _Loop:
         self.rig = rig_model(self.tower)
         self.modal = _Modal(self.rig.A, self.rig.B)
         self.h = float(self.tower.model.opt.timestep)
-        self._ident: dict[float, object] = {}
+        self.sensors = rate_sensor_model(self.rig.A, self.rig.Cv, self.rig.Cx, cfg.dt_exchange_s, cfg.rate_sensors)
+        self._ident: dict[tuple[int, bool], object] = {}
 
-    def identification(self, tau: float):
-        """The test's identification (sine delay test + multisine, ``identify_loading_system``) about the mean
-        force with the load cell's noise, on the rig with transport delay ``tau``: on the sampled linear rig
-        (default; the plant is linear, so this is the same experiment in milliseconds) or on MuJoCo."""
-        key = round(tau / self.h)
+    def identification(self, tau: float, broadband: bool = False):
+        """The test's identification (sine delay test + multisine, and the PRBS record for the compensators that
+        fit a loading-system model: ``identify_loading_system``) about the mean force with the load cell's noise,
+        on the rig with transport delay ``tau``: on the sampled linear rig (default; the plant is linear, so this
+        is the same experiment in milliseconds) or on MuJoCo."""
+        key = (round(tau / self.h), bool(broadband))
         if key not in self._ident:
             cfg = self.cfg
+            delay = key[0] * self.h
             if self.mujoco_identification:
-                tm = make_tower(cfg.replace(transport_delay_s=key * self.h), cfg.tower, with_loading=True)
+                tm = make_tower(cfg.replace(transport_delay_s=delay), cfg.tower, with_loading=True)
                 phys = make_physical(cfg, tm, noisy=True)
             else:
                 phys = LinearRig(
-                    self.rig,
-                    cfg.dt_exchange_s,
-                    key * self.h,
-                    force_noise_N=cfg.force_noise_N,
-                    seed=cfg.seed,
-                    modal=self.modal,
+                    self.rig, cfg.dt_exchange_s, delay, force_noise_N=cfg.force_noise_N, seed=cfg.seed, modal=self.modal
                 )
             self._ident[key] = identify_loading_system(
-                phys, offset_N=self.offset_N, excitation_s=cfg.identification_s, seed=cfg.seed
+                phys,
+                offset_N=self.offset_N,
+                excitation_s=cfg.identification_s,
+                seed=cfg.seed,
+                prbs_order=cfg.prbs_order if broadband else None,
+                prbs_amplitude_N=cfg.prbs_amplitude_N,
             )
         return self._ident[key]
 
-    def compensator_filter(self, name: str, tau: float):
-        ident = self.identification(tau) if name != "none" else None
+    def compensator(self, name: str, tau: float):
+        """The compensator ``name`` as the test builds it after identifying the rig with delay ``tau``."""
+        ident = self.identification(tau, name in NEEDS_BROADBAND) if name != "none" else None
         comp = make_compensator(with_compensator(self.cfg, name), ident)
         comp.reset()
-        return comp.linear_filter()
+        return comp
+
+    def compensator_filter(self, name: str, tau: float):
+        """(compensator, its linear description: ``linear_lookahead()`` where it takes previews, else
+        ``linear_filter()``; None when it has none)."""
+        comp = self.compensator(name, tau)
+        lookahead = getattr(comp, "linear_lookahead", None)
+        return comp, (lookahead() if lookahead is not None else comp.linear_filter())
 
     def matrix(self, name: str, tau: float) -> np.ndarray:
-        filt = self.compensator_filter(name, tau)
+        comp, filt = self.compensator_filter(name, tau)
         if filt is None:
             raise _NoLinearForm(name)
         r = self.rig
         dt = self.cfg.dt_exchange_s
-        return closed_loop(r.A, r.B, r.Cv, dt, tau, self.c, filt, sampled=sample_rig(r, dt, tau))
+        path = feedback_path(filt, self.c, self.sensors, dt, mode_hz=getattr(comp, "preview_mode_hz", None))
+        return loop_matrix(sample_rig(r, dt, tau), path)
 
 
 class _NoLinearForm(Exception):
@@ -585,12 +607,26 @@ def analyse(
                     " force (it feeds back the measured force): no linear analysis",
                 )
                 continue
-            z = np.linalg.eigvals(Acl)
-            hz, zeta = mode_of(z, loop.rig.f1_hz, dt)
-            ng = filter_noise_gain(loop.compensator_filter(name, tau0))
-            crit = None
+            hz, zeta, z = tower_mode_of(Acl, loop.rig, dt)
+            filt = loop.compensator_filter(name, tau0)[1]
+            ng = filter_noise_gain(filt) if isinstance(filt, tuple) else filt.noise_gain
+            crit = crit_hz = None
+            refused: list[float] = []
             if with_critical:
-                crit = first_unstable(lambda t, c=name: spectral_radius(loop.matrix(c, t)) >= 1.0, grid, h)
+                crit = first_unstable(lambda t, c=name, r=refused: _unstable(loop, c, t, r), grid, h)
+            if crit is not None:
+                zc = np.linalg.eigvals(loop.matrix(name, crit))
+                crit_hz = float(abs(np.angle(zc[np.argmax(np.abs(zc))])) / (2.0 * math.pi * dt))
+        note = None
+        if refused:
+            lo, hi = min(refused) * 1e3, max(refused) * 1e3
+            where = (
+                f"at {lo:g} ms" if len(refused) == 1 else f"at {len(refused)} of the delays searched ({lo:g}-{hi:g} ms)"
+            )
+            note = (
+                f"the compensator cannot be built {where} (its identification is refused there); "
+                "the critical delay is the smallest delay at which it builds and the loop is unstable"
+            )
         report.compensators[name] = CompensatorStability(
             name,
             crit,
@@ -600,5 +636,19 @@ def analyse(
             float(np.max(np.abs(z))),
             ng,
             z,
+            note,
+            crit_hz,
+            tuple(sorted(refused)),
         )
     return report
+
+
+def _unstable(loop: _Loop, name: str, tau: float, refused: list[float]) -> bool:
+    """Whether the loop with compensator ``name`` is unstable at delay ``tau``; a compensator that cannot be built
+    there (its identification refused, e.g. an unstable fitted model) is no loop: not unstable, noted in
+    ``refused``."""
+    try:
+        return spectral_radius(loop.matrix(name, tau)) >= 1.0
+    except ValueError:
+        refused.append(tau)
+        return False

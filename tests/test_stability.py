@@ -204,8 +204,8 @@ def test_cli_stability_json_keys(capsys):
     assert 0.01 < out["aero_damping"]["zeta_added"] < 0.06
 
 
-def _tower_mode_growth(x, dt=0.01, band=(2.5, 3.8)):
-    """RMS of the tower-mode band of x over its last quarter / over its second quarter."""
+def _band_growth(x, band, dt=0.01):
+    """RMS of the band ``band`` (Hz) of x over its last quarter / over its second quarter."""
     spec = np.fft.rfft(x - x.mean())
     f = np.fft.rfftfreq(x.size, dt)
     spec[(f < band[0]) | (f > band[1])] = 0.0
@@ -214,59 +214,66 @@ def _tower_mode_growth(x, dt=0.01, band=(2.5, 3.8)):
     return float(np.std(b[3 * q :]) / np.std(b[q : 2 * q]))
 
 
+def _unstable_in_simulation(res, mode_hz: float, f1_hz: float, force_limit_N: float) -> tuple[bool, str]:
+    """Whether a run shows the predicted instability, and what it showed: stopped by the safety monitor; or the
+    command at the actuator's force limit in >= 5 % of the second half (a loop mode grown until the actuator
+    clips it: a bounded limit cycle, which no longer grows); or the predicted mode's band (+-15 %) grown > 4x from
+    the second to the last quarter: in the tower-top displacement for a tower-mode instability, in the load cell
+    for a loop mode above it (at 20 Hz the tower top barely moves)."""
+    t = res.test
+    if not t.completed:
+        return True, t.status
+    n = t.n
+    sat = float(np.mean(np.abs(t["FCmd_[N]"][n // 2 :]) >= force_limit_N * (1 - 1e-9)))
+    ch = "MdlTTDspFA_[m]" if mode_hz < 2.0 * f1_hz else "FMeas_[N]"
+    g = _band_growth(t[ch], (0.85 * mode_hz, 1.15 * mode_hz))
+    return (sat >= 0.05 or g > 4.0), f"saturated {sat:.0%}, growth {g:.2f} ({ch})"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "name, params",
+    "name, params, sensors",
     [
-        ("none", {}),
-        ("adaptive", {"adapt": False}),
-        pytest.param(
-            "poly2",
-            {},
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="poly2's predicted instability is a 22-24 Hz loop mode (|z| 1.014 at 1.1 x), which the MuJoCo "
-                "run does not show (tower-mode growth 1.11, no limit reached), though the sampled rig matches MuJoCo "
-                "there to 2e-4: known gap, cause not found (README)",
-            ),
-        ),
+        ("none", {}, "derived"),
+        ("poly2", {}, "derived"),
+        ("preview-inverse", {}, "derived"),  # the default compensator, with the default rate sensors
+        ("adaptive", {"adapt": False}, "derived"),
+        # poly2 with the ideal rate sensor: a 24 Hz loop mode, at 1.1 x a limit cycle at the force limit (the
+        # case an earlier check, which looked at the tower-mode band only, missed)
+        ("poly2", {}, "ideal"),
     ],
 )
-def test_simulation_confirms_the_predicted_critical_delay(name, params):
-    """A test 10 % below the predicted critical delay runs to the end; 10 % above, it is stopped by the safety
-    monitor or its tower mode grows. Low turbulence and no sensor noise: the linear analysis is about small
-    motions about the operating point, and sensor noise through poly2's extrapolation over ~12 steps would trip
-    the force-tracking interlock for reasons other than stability. The adaptive compensator with its identified
-    parameters held (adapt = false), which is what the analysis describes; adapting online it goes unstable
-    earlier (README)."""
+def test_simulation_confirms_the_predicted_critical_delay(name, params, sensors):
+    """A test 10 % below the predicted critical delay runs to the end with no sign of the predicted mode; 10 %
+    above, the safety monitor stops it, the actuator clips a grown loop mode, or the mode grows. Low turbulence
+    and no sensor noise: the linear analysis is about small motions about the operating point, and sensor noise
+    through poly2's extrapolation over ~10 steps would trip the force-tracking interlock for reasons other than
+    stability. The adaptive compensator with its identified parameters held (adapt = false), which is what the
+    analysis describes; adapting online it goes unstable earlier (README)."""
     import warnings
 
     from rthm_mj.stability import analyse
     from rthm_mj.virtual_test import make_wind, run_reference, run_test
 
-    # the force-tracking interlock is opened to 5 N (the force and stroke limits stay): a long extrapolation turns
-    # the rotor's start-up transient into a command excursion that trips the 0.5 N interlock within 2 s (held
-    # adaptive at 0.9 x), a safety stop about tracking, not about stability
+    # the force-tracking interlocks are opened (the force and stroke limits stay): a long extrapolation turns the
+    # rotor's start-up transient into a command excursion that trips the 0.5 N interlock within 2 s (held adaptive
+    # at 0.9 x), and swings by more than +-5 N (4 sign changes within 1 s), a safety stop about tracking, not
+    # about stability
     cfg = load_case(
         2,
         ti_percent=1.0,
         force_noise_N=0.0,
         disp_noise_m=0.0,
-        # the linear analysis feeds the rotor the rig's true tower-top velocity; the default derived rate sensor
-        # (differentiated, filtered displacement) adds its filter's lag to that feedback, which the analysis does
-        # not model yet: with it, held adaptive at 0.9 x the predicted delay trips the 5 N interlock at 1.7 s
-        # (measured), with the ideal rate sensor it runs to the end
-        rate_sensors="ideal",
+        rate_sensors=sensors,
         compensator=name,
         compensator_params=params,
         tracking_limit_N=5.0,
-        # issue #10's error-RMS and oscillation interlocks are opened too: at 0.9 x the critical delay the start-up
-        # command excursion swings by more than +-5 N (4 sign changes within 1 s at t = 2.25 s, held adaptive)
         error_rms_limit_N=1000.0,
         oscillation_limit_N=1000.0,
     )
-    crit = analyse(cfg, [name]).compensators[name].critical_delay_s
-    assert crit is not None and 0.05 < crit < 0.2
+    rep = analyse(cfg, [name]).compensators[name]
+    crit = rep.critical_delay_s
+    assert crit is not None and 0.01 < crit < 0.2
     wind = make_wind(cfg)
     ref = run_reference(cfg, wind)
     out = {}
@@ -275,12 +282,14 @@ def test_simulation_confirms_the_predicted_critical_delay(name, params):
         for f in (0.9, 1.1):
             tau = round(f * crit / 0.0005) * 0.0005
             res = run_test(cfg.replace(transport_delay_s=tau), reference=ref, wind=wind)
-            out[f] = (res.test.completed, _tower_mode_growth(res.test["MdlTTDspFA_[m]"]) if res.test.n > 400 else None)
-    # measured (LC2, TI 1 %), growth below / above: none 1.18 / 9.7, adaptive (held) ~1.5 / stopped (stroke).
-    # Below the critical delay the tower mode is lightly damped and still rings up under the turbulence within the
-    # 40 s (model) run, hence growth slightly above 1.
-    assert out[0.9][0] and out[0.9][1] < 2.5
-    assert (not out[1.1][0]) or out[1.1][1] > 4.0
+            out[f] = _unstable_in_simulation(res, rep.critical_mode_hz, rep.tower_mode_hz, cfg.force_limit_N)
+    # measured (LC2, TI 1 %, 40 s model), below / above: none (87.0 ms, 3.15 Hz) growth 0.90 / 8.8; poly2
+    # (96.5 ms, 21.7 Hz) growth 0.84 / command at the force limit 46 % of the second half; preview-inverse
+    # (17.5 ms, 3.0 Hz: its inverse fit breaks down) growth 1.33 / stopped by the stroke limit at 18 s; held
+    # adaptive (121 ms, 3.3 Hz) 1.33 / stroke at 17 s; poly2 with the ideal sensor (135 ms, 24 Hz) growth 1.10 /
+    # force limit 48 %
+    assert not out[0.9][0], out[0.9][1]
+    assert out[1.1][0], out[1.1][1]
 
 
 @pytest.mark.parametrize("name", ["none", "poly2", "poly3", "atsc", "adaptive"])

@@ -47,8 +47,8 @@ def format_report(d: dict) -> str:
         f"zeta {d['reference']['tower_mode_zeta']:.4f}",
         f"configured transport delay {d['configured_delay_ms']:.1f} ms (model scale); critical delay searched on "
         f"[{d['delay_range_ms'][0]:g}, {d['delay_range_ms'][1]:g}] ms",
-        f"{'compensator':<16}{'tower zeta':>11}{'f (Hz)':>8}{'|z|max':>8}{'crit. delay':>13}{'margin':>9}"
-        f"{'noise gain':>12}",
+        f"{'compensator':<16}{'tower zeta':>11}{'f (Hz)':>8}{'|z|max':>8}{'crit. delay':>13}{'at (Hz)':>9}"
+        f"{'margin':>9}{'noise gain':>12}",
     ]
     fmt = lambda v, spec: "-" if v is None else format(v, spec)
     for name, c in d["compensators"].items():
@@ -59,8 +59,11 @@ def format_report(d: dict) -> str:
         margin = "-" if c["delay_margin_ms"] is None else f"{c['delay_margin_ms']:.1f} ms"
         lines.append(
             f"{name:<16}{fmt(c['tower_mode_zeta'], '11.4f')}{fmt(c['tower_mode_hz'], '8.3f')}"
-            f"{fmt(c['spectral_radius'], '8.4f')}{crit:>13}{margin:>9}{fmt(c['noise_gain'], '12.3g')}"
+            f"{fmt(c['spectral_radius'], '8.4f')}{crit:>13}{fmt(c.get('critical_mode_hz'), '9.1f')}{margin:>9}"
+            f"{fmt(c['noise_gain'], '12.3g')}"
         )
+        if c.get("note"):
+            lines.append(f"{'':<16}note: {c['note']}")
         for zr, zi in c.get("poles_z", []):
             lines.append(f"{'':<16}pole z = {zr:+.6f} {zi:+.6f}j  |z| = {(zr * zr + zi * zi) ** 0.5:.6f}")
     return "\n".join(lines)
