@@ -284,24 +284,25 @@ def run_loop(
         meta["body_names"] = list(body_names)
     monitor = SafetyMonitor(limits, phys.dt_exchange)
     stream = _Stream(sink, run_name)
+    state = _LoopState(
+        phys=phys,
+        aero=aero,
+        n_steps=n_steps,
+        compensator=compensator,
+        limits=limits,
+        monitor=monitor,
+        rec=rec,
+        body_pos=body_pos,
+        stream=stream,
+        sink_every=sink_every,
+        meta=meta,
+        scale=scale,
+        f_prev=float(initial_force_N),
+        estimates=estimates,
+        clean=clean,
+    )
     try:
-        status = _loop(
-            phys,
-            aero,
-            n_steps,
-            compensator,
-            limits,
-            monitor,
-            rec,
-            body_pos,
-            stream,
-            sink_every,
-            meta,
-            scale,
-            float(initial_force_N),
-            estimates,
-            clean,
-        )
+        status = _loop(state)
     except KeyboardInterrupt:
         status = f"interrupted at t = {_time_of(rec):.3f} s (model)"
     except Exception as exc:  # a piece failed while computing: keep the record, say why
@@ -335,47 +336,94 @@ class _Stream:
         self.sent = stop
 
 
-def _loop(
-    phys,
-    aero,
-    n_steps,
-    compensator,
-    limits,
-    monitor,
-    rec,
-    body_pos,
-    stream,
-    sink_every,
-    meta,
-    scale,
-    f_prev,
-    estimates,
-    clean,
-) -> str:
+@dataclass
+class _LoopState:
+    """What the exchanges of one run work on (``run_loop`` builds it; ``_loop`` runs it). ``f_prev``: the desired
+    force of the previous exchange (model scale, N); ``estimates``: writes the compensator's ``Comp.*``
+    channels; ``clean``: the rig reports its noise-free load cell too."""
+
+    phys: Rig
+    aero: Rotor
+    n_steps: int
+    compensator: Compensator | None
+    limits: SafetyLimits
+    monitor: SafetyMonitor
+    rec: _Recorder
+    body_pos: np.ndarray | None
+    stream: _Stream
+    sink_every: int
+    meta: dict
+    scale: FroudeScale
+    f_prev: float
+    estimates: _EstimateChannels
+    clean: bool
+
+
+#: the channels the loop writes every exchange, in the order of ``_loop``'s row (rthm_mj.result.CHANNELS)
+_ROW = (
+    "Time_[s]",
+    "TimeFull_[s]",
+    "Wind1VelX_[m/s]",
+    "RotSpeed_[rpm]",
+    "BldPitch1_[deg]",
+    "RotPwr_[kW]",
+    "RotTorq_[kN-m]",
+    "GenTq_[kN-m]",
+    "RotThrustDes_[kN]",
+    "RotThrust_[kN]",
+    "FDes_[N]",
+    "FCmd_[N]",
+    "FMeas_[N]",
+    "Ec_[-]",
+    "TTDspFA_[m]",
+    "TTVelFA_[m/s]",
+    "MdlTTDspFA_[m]",
+    "MdlTTVelFA_[m/s]",
+    "MdlTTAccFA_[m/s^2]",
+    "TwrBsMyt_[kN-m]",
+    "MdlWorkMeas_[J]",
+    "MdlWorkDes_[J]",
+    "MdlEnergyErr_[J]",
+    "StepWall_[s]",
+)
+
+
+def _loop(st: _LoopState) -> str:
     """The exchanges (see the module docstring); returns the status. Exceptions propagate to ``run_loop``."""
+    phys, aero, compensator, limits, rec = st.phys, st.aero, st.compensator, st.limits, st.rec
+    monitor, stream, body_pos = st.monitor, st.stream, st.body_pos
     ideal = compensator is None
     leads = () if ideal else tuple(getattr(compensator, "preview_leads", ()) or ())
     mode_hz = getattr(compensator, "preview_mode_hz", None) if leads else None
+    scale = st.scale
     if mode_hz is not None:
         mode_hz = mode_hz / scale.factor("time")  # full-scale frequency of the rotor's clock
     d = rec.data
+    # the record's columns, looked up once: every channel by name (rthm_mj.result.CHANNELS says what each holds
+    # and at which scale)
+    cols = tuple(d[k] for k in _ROW)
+    clean_col = d["FMeasClean_[N]"] if st.clean else None
     energy = EnergyMeter()
     to_full_m = scale.factor("moment")
     # compute time of the rotor step and of the rig's exchange, per exchange (rthm_mj.timing summarises them)
-    aero_wall = rec.arrays["aero_wall_s"] = np.full(n_steps, np.nan)
-    phys_wall = rec.arrays["physics_wall_s"] = np.full(n_steps, np.nan)
+    aero_wall = rec.arrays["aero_wall_s"] = np.full(st.n_steps, np.nan)
+    phys_wall = rec.arrays["physics_wall_s"] = np.full(st.n_steps, np.nan)
     to_full_v = scale.factor("velocity")
     to_full_x = scale.factor("length")
     to_full_a = scale.factor("acceleration")
     f_scale = scale.factor("force")
     t_scale = scale.factor("time")
+    f_lim = limits.force_limit_N
+    energy_limit = limits.energy_limit_J
+    perf = time.perf_counter
+    f_prev = st.f_prev
     status = "completed"
     s = phys.read()
     energy.update(s.time_s, f_prev if ideal else s.load_cell_N, f_prev, s.top_vel_mps)
-    for i in range(n_steps):
-        t0 = time.perf_counter()
+    for i in range(st.n_steps):
+        t0 = perf()
         a = aero.step(s.top_vel_mps * to_full_v)
-        t_aero = time.perf_counter()
+        t_aero = perf()
         f_des = a.thrust_N / f_scale
         if ideal:
             f_cmd = 0.5 * (f_prev + f_des)
@@ -391,63 +439,72 @@ def _loop(
             if not math.isfinite(f_cmd):
                 status = f"stopped at t = {s.time_s:.3f} s (model): the compensator returned a non-finite command"
                 break
-            f_cmd = min(max(f_cmd, -limits.force_limit_N), limits.force_limit_N)
+            f_cmd = min(max(f_cmd, -f_lim), f_lim)
             phys.set_command(f_cmd)
-        t_phys = time.perf_counter()
+        t_phys = perf()
         phys.advance()
-        t_done = time.perf_counter()
+        t_done = perf()
         s = phys.read()
         f_meas = f_des if ideal else s.load_cell_N
         energy.update(s.time_s, f_meas, f_des, s.top_vel_mps)
-        wall = time.perf_counter() - t0
-        # every channel by name (rthm_mj.result.CHANNELS says what each holds and at which scale)
-        d["Time_[s]"][i] = s.time_s
-        d["TimeFull_[s]"][i] = s.time_s * t_scale
-        d["Wind1VelX_[m/s]"][i] = a.hub_wind_mps
-        d["RotSpeed_[rpm]"][i] = a.rotor_speed_rpm
-        d["BldPitch1_[deg]"][i] = a.pitch_deg
-        d["RotPwr_[kW]"][i] = a.power_W / 1e3
-        d["RotTorq_[kN-m]"][i] = a.torque_Nm / 1e3
-        d["GenTq_[kN-m]"][i] = a.gen_torque_Nm / 1e3
-        d["RotThrustDes_[kN]"][i] = a.thrust_N / 1e3
-        d["RotThrust_[kN]"][i] = f_meas * f_scale / 1e3
-        d["FDes_[N]"][i] = f_des
-        d["FCmd_[N]"][i] = f_cmd
-        d["FMeas_[N]"][i] = f_meas
-        d["Ec_[-]"][i] = f_meas / f_des if f_des != 0.0 else np.nan
-        d["TTDspFA_[m]"][i] = s.top_disp_m * to_full_x
-        d["TTVelFA_[m/s]"][i] = s.top_vel_mps * to_full_v
-        d["MdlTTDspFA_[m]"][i] = s.top_disp_m
-        d["MdlTTVelFA_[m/s]"][i] = s.top_vel_mps
-        d["MdlTTAccFA_[m/s^2]"][i] = s.top_acc_mps2
-        d["TwrBsMyt_[kN-m]"][i] = getattr(s, "base_moment_Nm", math.nan) * to_full_m / 1e3
-        d["MdlWorkMeas_[J]"][i] = energy.work_measured_J
-        d["MdlWorkDes_[J]"][i] = energy.work_desired_J
-        d["MdlEnergyErr_[J]"][i] = energy.error_J
-        d["StepWall_[s]"][i] = wall
-        if clean:
-            d["FMeasClean_[N]"][i] = phys.load_cell_clean_N
+        wall = perf() - t0
+        row = (
+            s.time_s,
+            s.time_s * t_scale,
+            a.hub_wind_mps,
+            a.rotor_speed_rpm,
+            a.pitch_deg,
+            a.power_W / 1e3,
+            a.torque_Nm / 1e3,
+            a.gen_torque_Nm / 1e3,
+            a.thrust_N / 1e3,
+            f_meas * f_scale / 1e3,
+            f_des,
+            f_cmd,
+            f_meas,
+            f_meas / f_des if f_des != 0.0 else math.nan,
+            s.top_disp_m * to_full_x,
+            s.top_vel_mps * to_full_v,
+            s.top_disp_m,
+            s.top_vel_mps,
+            s.top_acc_mps2,
+            getattr(s, "base_moment_Nm", math.nan) * to_full_m / 1e3,
+            energy.work_measured_J,
+            energy.work_desired_J,
+            energy.error_J,
+            wall,
+        )
+        for col, value in zip(cols, row, strict=True):
+            col[i] = value
+        if clean_col is not None:
+            clean_col[i] = phys.load_cell_clean_N
         aero_wall[i] = t_aero - t0
         phys_wall[i] = t_done - t_phys
         if not ideal:
-            estimates.write(d, i, s.time_s)
+            st.estimates.write(d, i, s.time_s)
         if body_pos is not None:
             phys.body_positions(out=body_pos[i])
         rec.n = i + 1
         reason = getattr(phys, "halt_reason", None) or _check(s, f_meas, limits) or monitor.update(f_meas, f_des)
-        if reason is None and limits.energy_limit_J is not None and abs(energy.error_J) > limits.energy_limit_J:
-            reason = f"energy error {energy.error_J:.3g} J beyond the limit {limits.energy_limit_J:g} J (model scale)"
+        if reason is None and energy_limit is not None and abs(energy.error_J) > energy_limit:
+            reason = f"energy error {energy.error_J:.3g} J beyond the limit {energy_limit:g} J (model scale)"
         if reason:
             status = f"stopped at t = {s.time_s:.3f} s (model): {reason}"
             break
-        if stream.sink is not None and rec.n - stream.sent >= sink_every:
-            stream.send(rec.record(meta, "running"), rec.n)
+        if stream.sink is not None and rec.n - stream.sent >= st.sink_every:
+            stream.send(rec.record(st.meta, "running"), rec.n)
     return status
 
 
 def _check(s, f_meas: float, limits: SafetyLimits) -> str | None:
-    values = (s.load_cell_N, s.top_disp_m, s.top_vel_mps, s.top_acc_mps2, f_meas)
-    if not all(math.isfinite(v) for v in values):
+    isfinite = math.isfinite
+    if not (
+        isfinite(s.load_cell_N)
+        and isfinite(s.top_disp_m)
+        and isfinite(s.top_vel_mps)
+        and isfinite(s.top_acc_mps2)
+        and isfinite(f_meas)
+    ):
         return "a sensor reading is not finite (the simulation diverged)"
     if abs(s.top_disp_m) > limits.stroke_limit_m:
         return f"tower-top stroke {s.top_disp_m * 1e3:.1f} mm beyond the limit {limits.stroke_limit_m * 1e3:.1f} mm"

@@ -9,13 +9,16 @@ shared where it should not be). ``ReferenceStore`` keeps the last few (wind, ref
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections import OrderedDict
 from collections.abc import Mapping
 
+from rthm_mj.compensation.registry import NEEDS_BROADBAND
 from rthm_mj.config import TestConfig
+from rthm_mj.identify import Identification
 from rthm_mj.result import HybridTestResult, RunRecord
-from rthm_mj.virtual_test import make_wind, run_reference, run_test
+from rthm_mj.virtual_test import identify_test_rig, make_wind, run_reference, run_test
 
 #: Fields that change the test only (the reference reads none of them: ``virtual_test.run_reference``).
 TEST_ONLY_FIELDS = frozenset(
@@ -42,6 +45,24 @@ def reference_key(cfg: TestConfig | Mapping) -> str:
     return json.dumps(d, sort_keys=True, default=str)
 
 
+#: Fields that change the test but not its identification (``virtual_test.run_test`` identifies the test rig
+#: before building the compensator): tests that differ only in these share one identification.
+COMPENSATOR_FIELDS = frozenset({"name", "compensator", "compensator_params"})
+
+
+def identification_key(cfg: TestConfig) -> str:
+    """What the identification on the test rig of ``cfg`` depends on (every field but ``COMPENSATOR_FIELDS``)."""
+    d = {k: v for k, v in cfg.as_dict().items() if k not in COMPENSATOR_FIELDS}
+    return json.dumps(d, sort_keys=True, default=str)
+
+
+def narrowband(ident: Identification) -> Identification:
+    """``ident`` without its PRBS record: what a compensator that does not take it gets from ``run_test``."""
+    if ident.prbs_command is None:
+        return ident
+    return dataclasses.replace(ident, prbs_command=None, prbs_measured=None)
+
+
 def group_by_reference(configs) -> list[list[int]]:
     """Indices of ``configs`` grouped by reference key, groups and members in order of first appearance."""
     groups: dict[str, list[int]] = {}
@@ -51,15 +72,21 @@ def group_by_reference(configs) -> list[list[int]]:
 
 
 class ReferenceStore:
-    """(wind, reference record) by ``reference_key``, the ``max_items`` most recently used kept."""
+    """(wind, reference record) by ``reference_key``, the ``max_items`` most recently used kept; and the
+    identification of the test rig by ``identification_key`` (the last ``max_items``), shared by tests that
+    differ only in their compensator. ``broadband``: identify with the PRBS record from the start (a table whose
+    compensators include one that needs it), else it is added when a test first needs it."""
 
-    def __init__(self, max_items: int = 4):
+    def __init__(self, max_items: int = 4, *, broadband: bool = False):
         if not (isinstance(max_items, int) and max_items >= 1):
             raise ValueError(f"max_items must be an integer >= 1, got {max_items!r}")
         self.max_items = max_items
+        self.broadband = bool(broadband)
         self._items: OrderedDict[str, tuple[object, RunRecord]] = OrderedDict()
+        self._idents: OrderedDict[str, Identification] = OrderedDict()
         self.computed = 0  # references simulated
         self.shared = 0  # requests answered from the store
+        self.identified = 0  # identifications made
 
     def get(self, cfg: TestConfig) -> tuple[object, RunRecord]:
         """The wind field and the reference record of ``cfg`` (simulated on first request)."""
@@ -76,10 +103,26 @@ class ReferenceStore:
             self._items.popitem(last=False)
         return item
 
+    def identification(self, cfg: TestConfig, wind) -> Identification:
+        """The identification ``run_test`` would make for ``cfg`` (with the PRBS record where its compensator
+        takes one), made once per ``identification_key``."""
+        key = identification_key(cfg)
+        wide = cfg.compensator in NEEDS_BROADBAND
+        ident = self._idents.get(key)
+        if ident is None or (wide and ident.prbs_command is None):
+            # the sine and multisine records start from the same reset: identical with or without the PRBS
+            ident = identify_test_rig(cfg, wind, broadband=wide or self.broadband)
+            self.identified += 1
+            self._idents[key] = ident
+        self._idents.move_to_end(key)
+        while len(self._idents) > self.max_items:
+            self._idents.popitem(last=False)
+        return ident if wide else narrowband(ident)
+
     def run_test(self, cfg: TestConfig) -> HybridTestResult:
-        """``virtual_test.run_test`` with the shared wind and reference."""
+        """``virtual_test.run_test`` with the shared wind, reference and identification."""
         wind, reference = self.get(cfg)
-        return run_test(cfg, reference=reference, wind=wind)
+        return run_test(cfg, reference=reference, wind=wind, identification=self.identification(cfg, wind))
 
 
 _PROCESS_STORE = ReferenceStore(max_items=2)  # a wind field of a 380 s case is ~30 MB

@@ -11,6 +11,7 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
+from rthm_mj.compensation.registry import NEEDS_BROADBAND
 from rthm_mj.errors import ConfigError
 from rthm_mj.loadcases import TABLE5, load_case
 from rthm_mj.objects import SYNC_QUANTITIES
@@ -29,7 +30,8 @@ def table_load_case(task: dict) -> tuple[int, dict, list[str], int]:
     and figures) the load case's runs are written under ``task['out']``."""
     lc, duration = task["lc"], task["duration"]
     base = load_case(lc) if duration is None else load_case(lc, duration_full_s=duration)
-    store = ReferenceStore(max_items=1)
+    # one wind, reference and identification (with the PRBS record preview-inverse takes) for all compensators
+    store = ReferenceStore(max_items=1, broadband=any(c in NEEDS_BROADBAND for c, _ in STRATEGIES))
     rows, msgs, results = {}, [], {}
     for comp, _ in STRATEGIES:
         cfg = base.replace(compensator=comp)

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import math
 import time
+from functools import lru_cache
 
 import numpy as np
 
 from rthm_mj.aero import wind as w
+from rthm_mj.aero.operating_point import operating_point
 from rthm_mj.aero.rotor_geometry import ElementPoints
 from rthm_mj.aero.substructure import AeroSubstructure
 from rthm_mj.aero.turbine import load_turbine
@@ -150,8 +152,22 @@ def check_bts_field(cfg: TestConfig, field, hub_height_m: float | None = None) -
         )
 
 
+@lru_cache(maxsize=1)
+def _turbine():
+    """The NREL 5 MW turbine (read once per process: every rotor of a run, a table or a sweep uses it)."""
+    return load_turbine()
+
+
+@lru_cache(maxsize=32)
+def _initial_state(mean_mps: float):
+    """The steady operating point the rotor starts from at this mean wind (solved once per process and wind)."""
+    return operating_point(_turbine(), mean_mps)
+
+
 def make_rotor(cfg: TestConfig, wind):
-    return AeroSubstructure(load_turbine(), wind, dt_full(cfg), pitch_control=cfg.pitch_control)
+    turbine = _turbine()
+    initial = _initial_state(float(wind.mean_mps))
+    return AeroSubstructure(turbine, wind, dt_full(cfg), pitch_control=cfg.pitch_control, initial=initial)
 
 
 def make_tower(cfg: TestConfig, variant: str, with_loading: bool):
@@ -304,6 +320,13 @@ def identify(cfg: TestConfig, phys, f0: float, broadband: bool = False) -> Ident
     )
 
 
+def identify_test_rig(cfg: TestConfig, wind, broadband: bool = False) -> Identification:
+    """The identification ``run_test`` makes on the test rig of ``cfg`` in ``wind`` (the same records)."""
+    f0 = make_rotor(cfg, wind).initial_thrust_N / SCALE.factor("force")
+    phys = make_physical(cfg, make_tower(cfg, cfg.tower, with_loading=True), noisy=True)
+    return identify(cfg, phys, f0, broadband)
+
+
 def run_test(
     cfg: TestConfig,
     *,
@@ -313,9 +336,14 @@ def run_test(
     broadband: bool = False,
     identify_on: TestConfig | None = None,
     edit_identification=None,
+    identification: Identification | None = None,
 ) -> HybridTestResult:
     """Identification (always: it gives the loop delay), the test, and the reference (unless given).
     ``broadband``: take the PRBS identification record even if the compensator does not need it (diagnostics).
+    ``identification``: the identification already made on this configuration's rig (``identify_test_rig``:
+    it does not depend on the compensator, so a table shares one among them); the rig then goes straight to the
+    test, which is the same as after identifying (``PhysicalSubstructure.reset`` restarts the rig and its
+    noise).
     ``identify_on``: identify on the rig of this configuration instead (a robustness study: the loading system
     then differs from the one the compensator was built for, e.g. in its delay). ``edit_identification``: a
     function Identification -> Identification applied before the compensator is built (a robustness study: an
@@ -333,7 +361,9 @@ def run_test(
         f0 = rotor.initial_thrust_N / SCALE.factor("force")
         tower = make_tower(cfg, cfg.tower, with_loading=True)
         phys = make_physical(cfg, tower, noisy=True)
-        if identify_on is None:
+        if identification is not None:
+            ident = identification
+        elif identify_on is None:
             ident = identify(cfg, phys, f0, broadband)
         else:
             rig = make_physical(identify_on, make_tower(identify_on, identify_on.tower, with_loading=True), noisy=True)

@@ -21,7 +21,10 @@ from rthm_mj.aero.substructure import AeroSubstructure
 from rthm_mj.aero.turbine import load_turbine
 from rthm_mj.aero.wind import gather, kaimal_field
 
-pytestmark = pytest.mark.skipif(not jit.available(), reason="numba not installed (the numpy path runs)")
+# numba is a dependency (pyproject.toml): these tests are skipped only where it is switched off on purpose
+# (RTHM_MJ_NUMBA=0); an install without it fails test_numba_is_installed_and_used instead of skipping silently
+DISABLED = os.environ.get("RTHM_MJ_NUMBA", "1") == "0"
+needs_numba = pytest.mark.skipif(DISABLED, reason="RTHM_MJ_NUMBA=0: the numpy path runs")
 DT = 0.01 * math.sqrt(90.0)
 REL = 1e-9  # see module docstring
 
@@ -51,6 +54,7 @@ def inflow_series(turbine):
     return rec
 
 
+@needs_numba
 def test_compiled_warm_step_equals_the_numpy_path(turbine, inflow_series):
     a, b = RotorBEM(turbine, kernel="numpy"), RotorBEM(turbine, kernel="numba")
     assert a._jit is None and b._jit is not None
@@ -70,6 +74,7 @@ def test_compiled_warm_step_equals_the_numpy_path(turbine, inflow_series):
     assert abs(passes_a - passes_b) <= 2  # the same iterations (a flip at the acceptance test at most)
 
 
+@needs_numba
 def test_compiled_step_falls_back_to_the_bracketed_solve(turbine, inflow_series, monkeypatch):
     """With the secant cut to one pass it cannot converge: the bracketed solve takes over, counted, same loads."""
     from rthm_mj.aero.bem import solver
@@ -86,6 +91,7 @@ def test_compiled_step_falls_back_to_the_bracketed_solve(turbine, inflow_series,
     assert tb == pytest.approx(ta, rel=REL) and qb == pytest.approx(qa, rel=REL)
 
 
+@needs_numba
 def test_compiled_step_declines_where_the_fast_path_does_not_apply(turbine, inflow_series):
     """A live element with reversed inflow: status 0, the bracketed solve runs (no fallback counted)."""
     a, b = RotorBEM(turbine, kernel="numpy"), RotorBEM(turbine, kernel="numba")
@@ -99,11 +105,20 @@ def test_compiled_step_declines_where_the_fast_path_does_not_apply(turbine, infl
     assert tb == pytest.approx(ta, rel=REL) and b.n_secant_fallbacks == 0
 
 
+@needs_numba
+def test_numba_is_installed_and_used(turbine):
+    """numba is a dependency: without RTHM_MJ_NUMBA=0 the compiled kernels run (the default rotor picks them)."""
+    assert jit.available(), "numba is a dependency of rthm-mj (pyproject.toml) but does not import"
+    assert gather.gather is not None and gather.gather_x is not None
+    assert RotorBEM(turbine)._jit is not None
+
+
 def test_kernel_argument_is_checked(turbine):
     with pytest.raises(ValueError, match="kernel must be one of"):
         RotorBEM(turbine, kernel="fortran")
 
 
+@needs_numba
 def test_compiled_gather_is_the_numpy_gather_bit_for_bit():
     wind = kaimal_field(11.4, 10.0, 30.0, 0.05, seed=3)
     rng = np.random.default_rng(0)
@@ -138,6 +153,18 @@ def test_compiled_gather_is_the_numpy_gather_bit_for_bit():
             finally:
                 gather.gather_x = saved
             np.testing.assert_array_equal(fast, ref)
+            # u, v, w in one compiled call (each point located once) against three numpy gathers
+            fast3 = w.uvw_at(t, y, z, x_m=x)
+            saved = gather.gather_x3, gather.gather_x
+            try:
+                gather.gather_x3 = gather.gather_x = None
+                ref3 = w.uvw_at(t, y, z, x_m=x)
+            finally:
+                gather.gather_x3, gather.gather_x = saved
+            for a, b in zip(fast3, ref3, strict=True):
+                np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError, match="outside the non-periodic wind record"):
+        w.uvw_at(-8.0, y, z, x_m=x)
     with pytest.raises(ValueError, match="outside the non-periodic wind record"):
         w.u_at(-8.0, y, z, x_m=x)
     with pytest.raises(ValueError, match="x_m must be finite"):
@@ -173,6 +200,7 @@ def _metrics_json(env_numba: str, duration: str) -> dict:
     return json.loads(out.stdout)
 
 
+@needs_numba
 @pytest.mark.parametrize("duration", ["40.0", pytest.param("380.0", marks=pytest.mark.slow)])
 def test_a_whole_test_gives_the_same_metrics_on_both_kernels(duration):
     """A closed-loop LC2 test and its reference, compiled kernels vs numpy: J1-J3 and delays within 1e-9

@@ -12,7 +12,13 @@ import pytest
 from rthm_mj.config import TestConfig
 from rthm_mj.errors import ConfigError
 from rthm_mj.loadcases import load_case
-from rthm_mj.shared_reference import TEST_ONLY_FIELDS, ReferenceStore, reference_key
+from rthm_mj.shared_reference import (
+    COMPENSATOR_FIELDS,
+    TEST_ONLY_FIELDS,
+    ReferenceStore,
+    identification_key,
+    reference_key,
+)
 from rthm_mj.table import compute_table, table_load_case
 from rthm_mj.virtual_test import run_test
 
@@ -33,15 +39,27 @@ def test_key_ignores_only_test_fields_and_separates_the_rest():
     assert TEST_ONLY_FIELDS < {f.name for f in dataclasses.fields(TestConfig)}  # no stale names
 
 
-def test_shared_reference_gives_the_results_of_separate_runs():
-    store = ReferenceStore()
+@pytest.mark.parametrize("broadband", [False, True])
+def test_shared_reference_gives_the_results_of_separate_runs(broadband):
+    """Wind, reference and identification shared: every number as in separate runs (the identification does
+    not depend on the compensator; a PRBS record taken for one is left out for those that do not take it)."""
+    store = ReferenceStore(broadband=broadband)
     base = load_case(1, duration_full_s=DUR)
-    for comp in ("none", "adaptive"):
+    for comp in ("none", "adaptive", "preview-inverse"):
         cfg = base.replace(compensator=comp)
         shared, alone = store.run_test(cfg), run_test(cfg)
         assert shared.metrics == alone.metrics
+        assert shared.identification == alone.identification
         np.testing.assert_array_equal(shared.reference["RotThrust_[kN]"], alone.reference["RotThrust_[kN]"])
-    assert (store.computed, store.shared) == (1, 1)
+        for ch in ("FCmd_[N]", "FMeas_[N]", "TTDspFA_[m]"):
+            np.testing.assert_array_equal(shared.test[ch], alone.test[ch])
+    assert (store.computed, store.shared) == (1, 2)
+    # narrowband first, then the PRBS record added once where preview-inverse first needs it
+    assert store.identified == (1 if broadband else 2)
+    key_fields = {f.name for f in dataclasses.fields(TestConfig)} - COMPENSATOR_FIELDS
+    assert identification_key(base.replace(compensator="none")) == identification_key(base)
+    for change in ({"seed": 2}, {"transport_delay_s": 0.03}, {"prbs_order": 10}):
+        assert set(change) <= key_fields and identification_key(base.replace(**change)) != identification_key(base)
 
 
 def test_table_shares_one_reference_per_load_case_and_workers_agree():

@@ -1,4 +1,4 @@
-"""The time loop's warm BEM step compiled with numba (optional): the same algorithm as the numpy fast path
+"""The time loop's warm BEM step compiled with numba (a dependency): the same algorithm as the numpy fast path
 (``fast.FastKernel`` residual + ``solver.warm_secant`` + ``FastKernel.loads``), one element at a time in a compiled
 loop instead of ~30 whole-array numpy calls per residual pass. The numpy path stays the reference:
 ``tests/test_aero_jit.py`` checks that both give the same roots, loads and evaluation counts.
@@ -11,35 +11,21 @@ evaluation (at its root) instead of a pass of their own: ~40 % fewer residual ev
 What can differ is the last bit of sin/cos/exp/acos (numba calls the C library, numpy its own SIMD routines) and
 the summation order of the span integral: ~1e-16 relative per step.
 
-``numba`` missing (or ``RTHM_MJ_NUMBA=0`` in the environment): ``available()`` is False and the numpy path runs.
+``numba`` missing (or ``RTHM_MJ_NUMBA=0`` in the environment): ``available()`` is False and the numpy path runs
+(``rthm_mj.aero.compiled``).
 """
 
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
 from rthm_mj.aero.bem import solver
 from rthm_mj.aero.bem.residual import BUHL_K, PHI_EPS
+from rthm_mj.aero.compiled import available, njit
 
-try:  # optional dependency: the numpy path is complete without it
-    if os.environ.get("RTHM_MJ_NUMBA", "1") == "0":
-        raise ImportError("disabled by RTHM_MJ_NUMBA=0")
-    import numba
-except ImportError:  # pragma: no cover - exercised with RTHM_MJ_NUMBA=0
-    numba = None
-
-
-def available() -> bool:
-    """True when the compiled kernel can be used (numba importable and not disabled)."""
-    return numba is not None
-
-
-def _njit(fn):
-    return numba.njit(cache=True, nogil=True)(fn) if numba is not None else fn
-
+__all__ = ["JitKernel", "available"]
 
 _XTOL = solver.XTOL
 _FTOL = solver.FTOL
@@ -48,7 +34,7 @@ _SAFEGUARD_FROM = solver.SAFEGUARD_FROM
 _PI = math.pi
 
 
-@_njit
+@njit
 def _buhl_1(k, f_loss):
     """Buhl's corrected axial induction for one element (``residual.buhl_induction``)."""
     fk2 = 2.0 * f_loss * k
@@ -62,7 +48,7 @@ def _buhl_1(k, f_loss):
     return (fk2 - 10.0 / 9.0 + f_loss - sq) / g3
 
 
-@_njit
+@njit
 def _acos_exp(x):
     """acos(exp(x)) for x <= 0 (Prandtl's loss factor, without its 2/pi). Below x = -38, exp(x) < 3.2e-17 is
     under half an ulp of pi/2 (1.1e-16), so acos(exp(x)) rounds to pi/2 itself: returned without the two calls
@@ -72,7 +58,7 @@ def _acos_exp(x):
     return math.acos(math.exp(x))
 
 
-@_njit
+@njit
 def _resid_1(p, i, n_loss, neg_c, sig4, kf, inv_step, xb, n_cells, off, table, inv_lambda, tan_ind, out):
     """Residual of element ``i`` at ``p`` (``FastKernel.residual``'s formula); ``out`` receives
     (sin, cos, cell weight, table row, cl, g = sigma' cl / (4F), 1 - a) for the loads."""
@@ -121,7 +107,7 @@ def _resid_1(p, i, n_loss, neg_c, sig4, kf, inv_step, xb, n_cells, off, table, i
     return r - rhs
 
 
-@_njit
+@njit
 def _warm_step(
     vx,
     vy,

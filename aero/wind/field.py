@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from ._checks import finite_in
-from .gather import gather_into, gather_x_into
+from .gather import gather_into, gather_x3_into, gather_x_into
 
 #: Round-off allowed at grid edges, in grid cells (InflowWind uses a similar GridTol).
 _EDGE_TOL = 1e-6
@@ -131,6 +131,7 @@ class WindField:
         # Flat (nt, ny*nz) views for fast gathering; y-major so index = iy * nz + iz.
         self._flat = {c: a.reshape(self.nt, ny * nz) for c, a in zip("uvw", comps, strict=True)}
         self._grid_args = (self._y0, self._dy, self._z0, self._dz, ny, nz, _EDGE_TOL)  # for the compiled gathers
+        self._uvw_flat = tuple(self._flat[c] for c in "uvw")
         self._hub_record = None  # hub-point u record, built on first hub_u call
 
     # Aliases used in docs/interfaces.md.
@@ -219,7 +220,11 @@ class WindField:
             xr = np.asarray(x_m, dtype=float).ravel()
             t = float(t_s)
             args = (t, self.time_offset_s, self.mean_mps, self.dt_s, self.periodic, xr, y.ravel(), z.ravel())
-            fast = [gather_x_into(self._flat[c], *args, *self._grid_args) for c in comps]
+            if comps == "uvw":  # the rotor's every step: the three at once, each point located once
+                both = gather_x3_into(self._uvw_flat, *args, *self._grid_args)
+                fast = [None] if both is None else list(both)
+            else:
+                fast = [gather_x_into(self._flat[c], *args, *self._grid_args) for c in comps]
         if fast[0] is not None:
             return [f.reshape(y.shape) for f in fast]
         if x_m is not None:

@@ -1,0 +1,39 @@
+"""numba for the compiled kernels of ``rthm_mj.aero`` (the BEM warm step ``bem.jit``, the wind gathers
+``wind.gather``), in one place: whether it runs, and how a kernel is compiled.
+
+numba is a dependency (wheels for CPython 3.11-3.13 on the package index, no compiler needed). The numpy paths
+stay the reference the tests compare with; they run where numba does not import or ``RTHM_MJ_NUMBA=0`` is set.
+
+Compiled code is cached on disk (``cache=True``): numba writes it beside the source, in the installed package's
+``__pycache__``, or, where that is not writable (a system-wide install), in the user's cache directory
+(``~/.cache/numba``; ``NUMBA_CACHE_DIR`` overrides both). The first run after an install compiles (~2 s, README
+Performance); later runs load the cache. Where no cache directory is writable at all, the kernels are compiled
+in memory at every start instead of failing.
+"""
+
+from __future__ import annotations
+
+import os
+
+try:  # the numpy paths are complete without it
+    if os.environ.get("RTHM_MJ_NUMBA", "1") == "0":
+        raise ImportError("disabled by RTHM_MJ_NUMBA=0")
+    import numba
+except ImportError:  # pragma: no cover - exercised with RTHM_MJ_NUMBA=0
+    numba = None
+
+
+def available() -> bool:
+    """True when the compiled kernels run (numba imports and is not switched off)."""
+    return numba is not None
+
+
+def njit(fn):
+    """``fn`` compiled (nopython, no GIL, cached on disk where a cache directory is writable); ``fn`` itself
+    without numba."""
+    if numba is None:
+        return fn
+    try:
+        return numba.njit(cache=True, nogil=True)(fn)
+    except RuntimeError:  # "cannot cache function ...: no locator available": no writable cache directory
+        return numba.njit(cache=False, nogil=True)(fn)
