@@ -32,8 +32,13 @@ from rthm_mj.errors import ConfigError, RthmError
 from rthm_mj.tower import names
 from rthm_mj.tower.build import TowerModel
 from rthm_mj.tower.modal import linearise
+from rthm_mj.tower.planar import fore_aft_model
 
 RATE_SENSORS = ("derived", "ideal")
+#: which bending planes the rig simulates: "fore-aft" (the side-side hinges removed: every load of the test is
+#: fore-aft, and the side-side plane then stays exactly at rest, ``rthm_mj.tower.planar``) or "both"
+PLANES = ("fore-aft", "both")
+DEFAULT_PLANES = "fore-aft"
 RATE_WINDOW = 7  # samples of the displacement differentiator (cubic fit)
 RATE_DEGREE = 3
 
@@ -47,6 +52,23 @@ def _differentiator(window: int, degree: int = RATE_DEGREE) -> tuple[np.ndarray,
 
 
 _NO_SENSOR = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+_NO_CONSTRAINT = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+_NO_CONTACT = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+
+
+def _unconstrained(m: mujoco.MjModel) -> bool:
+    """True when no constraint can ever become active in ``m``: no equality, no joint or tendon limit, no friction
+    loss, no contact (disabled, or no geom that collides). The constraint stage then only copies the smooth
+    acceleration, so skipping it (mjDSBL_CONSTRAINT) leaves every number as it was."""
+    no_contact = bool(m.opt.disableflags & _NO_CONTACT) or not np.any((m.geom_contype | m.geom_conaffinity) != 0)
+    return (
+        m.neq == 0
+        and not np.any(m.jnt_limited)
+        and not np.any(m.tendon_limited)
+        and not np.any(m.dof_frictionloss)
+        and not np.any(m.tendon_frictionloss)
+        and no_contact
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,7 +98,8 @@ class PhysicalSubstructure:
     """Drive a :class:`~rthm_mj.tower.build.TowerModel` one exchange at a time.
 
     ``force_noise_N`` and ``disp_noise_m`` are the standard deviations of the load-cell and displacement noise;
-    ``seed`` seeds them (``reset`` restarts the same sequence)."""
+    ``seed`` seeds them (``reset`` restarts the same sequence). ``planes``: see ``PLANES`` (default
+    ``DEFAULT_PLANES``); ``model`` is the model stepped, ``tower_model`` the one given."""
 
     def __init__(
         self,
@@ -87,11 +110,17 @@ class PhysicalSubstructure:
         disp_noise_m: float = 0.0,
         seed: int = 0,
         rate_sensors: str = "ideal",
+        planes: str | None = None,
     ):
         if not isinstance(tower_model, TowerModel):
             raise ConfigError(f"tower_model must be a TowerModel (from build_tower), got {type(tower_model).__name__}")
+        planes = DEFAULT_PLANES if planes is None else planes
+        if planes not in PLANES:
+            raise ConfigError(f"planes must be one of {', '.join(PLANES)}, got {planes!r}")
+        self.planes = planes
         self.tower_model = tower_model
-        self.model = m = tower_model.model
+        stepped = fore_aft_model(tower_model) if planes == "fore-aft" else tower_model
+        self.model = m = stepped.model
         self.dt_physics = float(m.opt.timestep)
         dt_exchange = float(dt_exchange)
         if not (math.isfinite(dt_exchange) and dt_exchange > 0):
@@ -118,6 +147,9 @@ class PhysicalSubstructure:
         self._xpos = 0
         self.attached = tower_model.attached
         self.data = mujoco.MjData(m)
+        # what the substeps skip: the sensors (read once, after the exchange) and, where none can arise, the
+        # constraint stage
+        self._skip = _NO_SENSOR | (_NO_CONSTRAINT if _unconstrained(m) else 0)
 
         # everything is read by name, once
         self._adr_disp = m.sensor(names.SENSOR_TOP_DISP).adr[0]  # x = fore-aft
@@ -215,11 +247,13 @@ class PhysicalSubstructure:
         """One exchange: ``n_substeps`` physics steps in one call, then one forward pass so that every sensor (the
         acceleration too) belongs to the state at the end of the exchange. The sensors are read only then, so the
         substeps skip them (mjDSBL_SENSOR: nothing in the dynamics reads a sensor, the state is bit-identical;
-        tests/test_physical_speed.py); this and the single call save ~15 % of the physics time."""
+        tests/test_physical_speed.py); this and the single call save ~15 % of the physics time. A model in which
+        no constraint can arise (the tower: no contact, limit, friction loss or equality) skips the constraint
+        stage too (mjDSBL_CONSTRAINT; bit-identical, ~7 % of a step)."""
         m, d = self.model, self.data
         opt = m.opt
         flags = opt.disableflags
-        opt.disableflags = flags | _NO_SENSOR
+        opt.disableflags = flags | self._skip
         try:
             mujoco.mj_step(m, d, self.n_substeps)
         finally:

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from rthm_mj.physical import PhysicalSubstructure
+from rthm_mj.physical import _NO_CONSTRAINT, PhysicalSubstructure, _unconstrained
 from rthm_mj.tower.build import build_tower
 from rthm_mj.tower.params import LoadingParams, TowerParams
 
@@ -23,13 +23,16 @@ def _plain_advance(phys: PhysicalSubstructure) -> None:
     phys._sample()
 
 
+@pytest.mark.parametrize("planes", ["fore-aft", "both"])
 @pytest.mark.parametrize("attached", [True, False])
-def test_fast_exchange_is_bit_identical_to_one_call_per_physics_step(attached):
+def test_fast_exchange_is_bit_identical_to_one_call_per_physics_step(attached, planes):
+    """Sensors and constraint stage skipped in the substeps (the tower has no constraint): the same numbers."""
     tm = build_tower(TowerParams.design(), LoadingParams() if attached else None)
-    fast, plain = PhysicalSubstructure(tm, 0.01, seed=3), PhysicalSubstructure(tm, 0.01, seed=3)
+    fast, plain = (PhysicalSubstructure(tm, 0.01, seed=3, planes=planes) for _ in range(2))
+    assert fast._skip & _NO_CONSTRAINT  # the constraint stage is skipped
     for p in (fast, plain):
         p.reset(preload_N=2.0)
-    flags = tm.model.opt.disableflags
+    flags = fast.model.opt.disableflags
     for i in range(150):
         f = 2.0 + 0.8 * math.sin(0.3 * i)
         for p in (fast, plain):
@@ -40,4 +43,16 @@ def test_fast_exchange_is_bit_identical_to_one_call_per_physics_step(attached):
         np.testing.assert_array_equal(fast.data.qpos, plain.data.qpos)
         np.testing.assert_array_equal(fast.data.qvel, plain.data.qvel)
         np.testing.assert_array_equal(fast.data.act, plain.data.act)
-    assert tm.model.opt.disableflags == flags  # the model's options are left as they were
+    assert fast.model.opt.disableflags == flags  # the model's options are left as they were
+
+
+def test_constraint_stage_is_kept_where_a_constraint_can_arise():
+    tm = build_tower(TowerParams.design(), None)
+    m = tm.model
+    assert _unconstrained(m)
+    m.jnt_limited[0] = 1  # a joint limit: the constraint stage must run
+    try:
+        assert not _unconstrained(m)
+        assert not PhysicalSubstructure(tm, 0.01, planes="both")._skip & _NO_CONSTRAINT
+    finally:
+        m.jnt_limited[0] = 0
