@@ -18,6 +18,7 @@ from rthm_mj.compensation.registry import NEEDS_BROADBAND
 from rthm_mj.config import TestConfig
 from rthm_mj.identify import Identification
 from rthm_mj.result import HybridTestResult, RunRecord
+from rthm_mj.setup_phase import check_compensator
 from rthm_mj.virtual_test import identify_test_rig, make_wind, run_reference, run_test
 
 #: Fields that change the test only (the reference reads none of them: ``virtual_test.run_reference``).
@@ -121,6 +122,7 @@ class ReferenceStore:
 
     def run_test(self, cfg: TestConfig) -> HybridTestResult:
         """``virtual_test.run_test`` with the shared wind, reference and identification."""
+        check_compensator(cfg)  # bad input before anything is computed, as run_test itself
         wind, reference = self.get(cfg)
         return run_test(cfg, reference=reference, wind=wind, identification=self.identification(cfg, wind))
 

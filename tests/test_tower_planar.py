@@ -61,7 +61,7 @@ def test_side_side_plane_stays_exactly_at_rest_and_the_fore_aft_plane_is_unchang
 def test_reduced_model_carries_the_same_fore_aft_parameters():
     tm = _tower(True)
     red = fore_aft_model(tm)
-    assert fore_aft_model(tm) is red  # compiled once
+    assert fore_aft_model(tm).model is red.model  # compiled once
     m1, m2 = tm.model, red.model
     np.testing.assert_array_equal(m1.body_mass, m2.body_mass)
     np.testing.assert_array_equal(m1.body_inertia, m2.body_inertia)

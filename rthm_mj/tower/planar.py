@@ -24,23 +24,21 @@ import mujoco
 from rthm_mj.tower import names
 from rthm_mj.tower.build import TowerModel
 
-_CACHE: OrderedDict[str, TowerModel] = OrderedDict()
+_CACHE: OrderedDict[str, tuple[mujoco.MjModel, str]] = OrderedDict()
 _CACHE_SIZE = 8  # a run builds two towers (test rig, reference); a sweep worker a few more
 
 
 def fore_aft_model(tm: TowerModel) -> TowerModel:
-    """``tm`` without its side-side hinges (``xml`` and ``model`` both; tuning, tower and loading as in ``tm``).
+    """``tm`` without its side-side hinges (``xml`` and ``model`` both; tuning, tower and loading those of ``tm``).
     Compiled once per model text and process."""
     hit = _CACHE.get(tm.xml)
-    if hit is not None:
-        _CACHE.move_to_end(tm.xml)
-        return hit
-    spec = mujoco.MjSpec.from_string(tm.xml)
-    for i in range(tm.tower.segments):
-        spec.delete(spec.joint(names.ss_joint(i)))
-    xml = spec.to_xml()
-    out = dataclasses.replace(tm, model=mujoco.MjModel.from_xml_string(xml), xml=xml)
-    _CACHE[tm.xml] = out
-    while len(_CACHE) > _CACHE_SIZE:
-        _CACHE.popitem(last=False)
-    return out
+    if hit is None:
+        spec = mujoco.MjSpec.from_string(tm.xml)
+        for i in range(tm.tower.segments):
+            spec.delete(spec.joint(names.ss_joint(i)))
+        xml = spec.to_xml()
+        hit = _CACHE[tm.xml] = (mujoco.MjModel.from_xml_string(xml), xml)
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    _CACHE.move_to_end(tm.xml)
+    return dataclasses.replace(tm, model=hit[0], xml=hit[1])
