@@ -17,7 +17,7 @@ The TOML file (all optional)::
 
     samples = 20
     seed = 1
-    compensators = ["none", "poly2", "adaptive"]
+    compensators = ["none", "poly2", "preview-inverse"]
     [distributions]
     transport_delay_s = { kind = "uniform", rel = 0.2 }        # +-20 % around the nominal
     tower_f1_hz = { kind = "uniform", low = 3.0, high = 3.3 }  # absolute bounds
@@ -138,7 +138,7 @@ class RobustnessSpec:
     """N samples of the rig x the compensators, from one seed; ``base`` is the nominal test."""
 
     base: TestConfig
-    compensators: tuple[str, ...] = ("none", "poly2", "adaptive")
+    compensators: tuple[str, ...] = ("none", "poly2", "preview-inverse")  # the default compensator, beside the baselines
     samples: int = 20
     seed: int = 1
     distributions: dict = field(default_factory=dict)

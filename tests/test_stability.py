@@ -252,7 +252,7 @@ def test_simulation_confirms_the_predicted_critical_delay(name, params, sensors)
     analysis describes; adapting online it goes unstable earlier (README)."""
     import warnings
 
-    from rthm_mj.stability import analyse
+    from rthm_mj.stability import DELAY_RANGE_S, analyse
     from rthm_mj.virtual_test import make_wind, run_reference, run_test
 
     # the force-tracking interlocks are opened (the force and stroke limits stay): a long extrapolation turns the
@@ -273,12 +273,17 @@ def test_simulation_confirms_the_predicted_critical_delay(name, params, sensors)
     )
     rep = analyse(cfg, [name]).compensators[name]
     crit = rep.critical_delay_s
-    assert crit is not None and 0.01 < crit < 0.2
     wind = make_wind(cfg)
     ref = run_reference(cfg, wind)
-    out = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # poly2's noise-gain warning at long delays
+        if crit is None:  # no delay in the allowed range destabilises the loop: stable at the range's top
+            res = run_test(cfg.replace(transport_delay_s=DELAY_RANGE_S[1]), reference=ref, wind=wind)
+            shown = _unstable_in_simulation(res, rep.tower_mode_hz, rep.tower_mode_hz, cfg.force_limit_N)
+            assert not shown[0], shown[1]
+            return
+        assert 0.01 < crit < DELAY_RANGE_S[1]
+        out = {}
         for f in (0.9, 1.1):
             tau = round(f * crit / 0.0005) * 0.0005
             res = run_test(cfg.replace(transport_delay_s=tau), reference=ref, wind=wind)

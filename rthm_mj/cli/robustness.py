@@ -9,7 +9,7 @@ from rthm_mj.config import COMPENSATORS
 
 EPILOG = """\
 examples:
-  rthm robustness --out rob/lc2 --lc 2 --samples 20 --compensator none poly2 adaptive --workers 2
+  rthm robustness --out rob/lc2 --lc 2 --samples 20 --compensator none poly2 preview-inverse --workers 2
   rthm robustness --out rob/b --config robustness.toml --scheduler tcp://10.0.0.5:8786
 
 Each sample perturbs transport delay, force lag, link stiffness, rod mass, the test tower's frequency and the
@@ -42,7 +42,7 @@ def register(sub) -> None:
         choices=COMPENSATORS,
         metavar="NAME",
         default=None,
-        help="compensators (default none poly2 adaptive)",
+        help="compensators (default none poly2 preview-inverse)",
     )
     p.add_argument(
         "--duration",
