@@ -138,7 +138,7 @@ class RobustnessSpec:
     """N samples of the rig x the compensators, from one seed; ``base`` is the nominal test."""
 
     base: TestConfig
-    compensators: tuple[str, ...] = ("none", "poly2", "preview-inverse")  # the default compensator, beside the baselines
+    compensators: tuple[str, ...] = ("none", "poly2", "preview-inverse")  # the baselines and the default
     samples: int = 20
     seed: int = 1
     distributions: dict = field(default_factory=dict)
