@@ -30,11 +30,17 @@ import math
 import numpy as np
 
 from rthm_mj.compensation.base import Compensator, check_int, check_positive, check_range
+from rthm_mj.compensation.instrumental import InstrumentalVariables, instrumental_start
 from rthm_mj.compensation.polynomial import lagrange_extrapolation_coefficients, noise_gain
+from rthm_mj.compensation.prefilter import LowPass
 from rthm_mj.compensation.rls import RecursiveLeastSquares, offline_start
 
 #: Largest noise gain reported (``_noise_gain``): an unstable recursion's impulse response overflows beyond it.
 NOISE_GAIN_CEILING = 1e12
+
+#: relative distance |r_C - r_M| <= tol * max(1, |r_C|) at which a zero of C beyond the stability radius and a root
+#: of M count as one common factor (IV estimator; ``AdaptiveCompensator._law_polynomials``)
+COMMON_ROOT_TOL = 0.05
 
 
 def regression_rows(commands, measured, *, p: int, q: int, lead: int):
@@ -52,6 +58,23 @@ def regression_rows(commands, measured, *, p: int, q: int, lead: int):
         raise ValueError(f"identification record too short: {c.size} samples, need > {i0}")
     cols = [c[idx - d - j] for j in range(1, p + 1)] + [m[idx - k] for k in range(q)]
     return np.column_stack(cols), c[idx - d]
+
+
+def instrument_rows(commands, *, p: int, q: int, lead: int, lags: int):
+    """Instruments of the batch IV start for the rows of ``regression_rows`` (same rows, same order): the commands
+    c_{i-d}, c_{i-d-1}, ..., c_{i-d-K} (K = max(p, q - 1 + lags)) of the identification record, which is computed,
+    not measured, so its samples are uncorrelated with the load-cell noise in the m regressors. The c regressors
+    are among them; the m regressors m_i ... m_{i-q+1} are projected on the command history that produced them.
+    Lags before the record's start are NaN (the caller drops those rows)."""
+    c = np.asarray(commands, dtype=float).reshape(-1)
+    d = lead
+    K = max(p, q - 1 + lags)
+    idx = np.arange(max(d + p, q - 1), c.size)
+    cols = []
+    for j in range(K + 1):
+        k = idx - d - j
+        cols.append(np.where(k >= 0, c[np.maximum(k, 0)], np.nan))
+    return np.column_stack(cols)
 
 
 def ls_extrapolation_coefficients(order: int, window: int, s: float) -> np.ndarray:
@@ -112,6 +135,23 @@ class AdaptiveCompensator(Compensator):
     predictor : "ar" (default for ``adaptive``): AR model of order ``ar_order`` of the desired force's
         increments, fitted online by RLS with ``ar_forgetting`` after ``ar_warmup`` exchanges; "lagrange".
     past_output : "model" (default): command law (A4); "measured": the measured-feedback law (A2).
+    estimator : "iv" (the default with ``past_output="model"``): instrumental variables, online (recursive IV
+        with the model law's targets as instruments for the measured forces, anchored at a least-squares
+        recursion run beside it in the directions the instruments do not determine: ``compensation.instrumental``)
+        and in the offline start (two-stage least squares on the identification record's command lags):
+        consistent under load-cell noise. "ls": the
+        recursive least squares (7)-(8) and the least-squares start (9)-(11), the estimator before issue 9,
+        biased under load-cell noise (errors in variables: the noisy measured force is a regressor); the default
+        with ``past_output="measured"``, whose commands feed back the measured force (no IV: refused). See
+        docs/compensators.md, "Errors in variables".
+    iv_lags : command lags beyond the q - 1 of the regressors that the IV start projects the measured forces on
+        (1..200, default 16).
+    iv_ridge : relative Tikhonov weight of the IV's anchoring at least squares (``InstrumentalVariables``;
+        (0, 1e-3], default 1e-10).
+    prefilter_hz, prefilter_order : optional Butterworth low-pass (cut-off in cycles per time unit of ``dt``, below
+        the exchange Nyquist; order 1 or 2) applied to every signal of the regression (commands, measurements,
+        targets; online and in the start): weighs the fit toward low frequencies (docs/compensators.md). Default
+        None: no prefilter.
     adapt : True (default): the RLS update (7)-(8) and the AR predictor run online; False: the compensator keeps
         its offline start and the fixed predictor rows (a frozen, linear filter: ``linear_filter`` describes
         it for the whole test).
@@ -129,6 +169,7 @@ class AdaptiveCompensator(Compensator):
     _check_stability_default = True
     _past_output_default = "model"
     _predictor_default = "ar"
+    _estimator_default = "iv"
 
     def __init__(
         self,
@@ -152,6 +193,11 @@ class AdaptiveCompensator(Compensator):
         ar_forgetting: float = 0.9995,
         ar_warmup: int = 100,
         adapt: bool = True,
+        estimator: str | None = None,
+        iv_lags: int = 16,
+        iv_ridge: float = 1e-10,
+        prefilter_hz: float | None = None,
+        prefilter_order: int = 2,
         **limits,
     ):
         super().__init__(dt, tau, **limits)
@@ -159,6 +205,21 @@ class AdaptiveCompensator(Compensator):
         if po not in ("model", "measured"):
             raise ValueError(f"past_output must be 'model' or 'measured', got {past_output!r}")
         self.past_output = po
+        if estimator is None:
+            estimator = self._estimator_default if po == "model" else "ls"
+        if estimator not in ("iv", "ls"):
+            raise ValueError(f"estimator must be 'iv' or 'ls', got {estimator!r}")
+        if estimator == "iv" and po != "model":
+            raise ValueError(
+                "estimator 'iv' needs past_output='model' (its instruments are the model law's targets; the "
+                "measured-feedback law's commands carry the load-cell noise)"
+            )
+        self.estimator = estimator
+        self.iv_lags = check_int("iv_lags", iv_lags, 1, 200)
+        self.iv_ridge = check_range("iv_ridge", iv_ridge, 1e-300, 1e-3)
+        self.prefilter_hz = check_positive("prefilter_hz", prefilter_hz, allow_none=True)
+        check_int("prefilter_order", prefilter_order, 1, 2)
+        self._pf = None if prefilter_hz is None else [LowPass(dt, self.prefilter_hz, prefilter_order) for _ in range(3)]
         self.p = check_int("p", p, 1)
         self.q = check_int("q", q, 1)
         self.forgetting = check_range("forgetting (lambda)", forgetting, 0.9, 1.0)
@@ -208,7 +269,14 @@ class AdaptiveCompensator(Compensator):
 
         self._lfilter = lfilter
         self._theta0, self._P0, self._start_info = self._start(identification)
-        self._rls = RecursiveLeastSquares(n, self.forgetting, theta0=self._theta0, P0=self._P0)
+        if self.estimator == "iv":
+            # the IV moments start from the identification record's (A0, b0); without one from the loose start
+            A0, b0 = self._iv_moments0
+            self._rls = InstrumentalVariables(
+                n, self.forgetting, theta_ls0=self._theta0, P_ls0=self._P0, A0=A0, b0=b0, ridge=self.iv_ridge
+            )
+        else:
+            self._rls = RecursiveLeastSquares(n, self.forgetting, theta0=self._theta0, P0=self._P0)
         self._E_fixed = self._E.copy()
         self._ar = RecursiveLeastSquares(
             self.ar_order, self.ar_forgetting, P0=1e6 * np.eye(self.ar_order), trace_max=1e6 * self.ar_order
@@ -219,7 +287,12 @@ class AdaptiveCompensator(Compensator):
         self._ar_inc = np.empty_like(self._ar_inc0)
         self._C = np.empty(self.p + d + 1)  # c_i, c_{i-1}, ...   (commands sent)
         self._M = np.empty(max(self.q, 1))  # m_i, m_{i-1}, ...
-        self._F = np.empty(max(self.q, 1))  # targets F_{i+1+d}, F_{i+d}, ... of the model law (A4)
+        self._F = np.empty(self.q + d)  # targets F_{i+1+d}, F_{i+d}, ... of the model law (A4); the IV's instruments
+        self._z = np.empty(n)  # instruments of the recursive IV
+        if self._pf is None:
+            self._Cf, self._Mf, self._Ff = self._C, self._M, self._F  # the regression sees the raw signals
+        else:  # the prefiltered commands, measurements and targets that the regression sees
+            self._Cf, self._Mf, self._Ff = np.empty_like(self._C), np.empty_like(self._M), np.empty_like(self._F)
         self._D = np.empty(W)  # f_{i+1}, f_i, ...
         self._phi = np.empty(n)
         self._theta_good = np.empty(n)
@@ -227,15 +300,36 @@ class AdaptiveCompensator(Compensator):
 
     # -- start (9)-(11) -----------------------------------------------------------------------------
     def _start(self, identification):
+        """Start (9)-(11). For the IV also the start moments (A0, b0) in ``_iv_moments0``: those of the two-stage
+        least squares on the identification record, or, without one, A0 = I and b0 = theta0 (set again at the
+        first call, when the loose start's covariance is known). theta0 and P0 are the least-squares start (the
+        IV's anchor)."""
         n = self.p + self.q
         if identification is None:
             theta0 = np.zeros(n)
             theta0[self.p] = 1.0  # pure d-step delay: c_{i-d} = m_i
+            self._iv_moments0 = (np.eye(n), theta0.copy())
             # no record, no offline fit: its condition number is reported as 0 (start_identified = 0 says why)
             return theta0, None, {"cond": 0.0, "regularised": 0.0, "rows": 0.0, "identified": 0.0}
         cmd, meas = _unpack(identification)
+        if self._pf is not None:
+            cmd, meas = self._pf[0].filter(cmd), self._pf[1].filter(meas)
         Phi, Y = regression_rows(cmd, meas, p=self.p, q=self.q, lead=self.lead)
+        k0 = 0
+        if self._pf is not None:  # drop the filters' start (their steady state at the first sample is a guess)
+            k0 = min(int(math.ceil(2.0 / (self.prefilter_hz * self.dt))), Y.size // 2)
+            Phi, Y = Phi[k0:], Y[k0:]
         theta0, P0, info = offline_start(Phi, Y, cond_max=self.cond_max)
+        if self.estimator == "iv":
+            Z = instrument_rows(cmd, p=self.p, q=self.q, lead=self.lead, lags=self.iv_lags)[k0:]
+            ok = np.all(np.isfinite(Z), axis=1)
+            if np.count_nonzero(ok) < Z.shape[1]:
+                raise ValueError(
+                    f"identification record too short for the IV start: {np.count_nonzero(ok)} rows for "
+                    f"{Z.shape[1]} instruments (lower iv_lags or take a longer record)"
+                )
+            _, _, _, Phi_hat = instrumental_start(Phi[ok], Y[ok], Z[ok], cond_max=self.cond_max)
+            self._iv_moments0 = (Phi_hat.T @ Phi_hat, Phi_hat.T @ Y[ok])
         info["identified"] = 1.0
         return theta0, P0, info
 
@@ -296,11 +390,21 @@ class AdaptiveCompensator(Compensator):
             M.fill(measured if measured_ok else desired_next)
             self._F.fill(desired_next)  # at rest the model output equals its (flat) input
             D.fill(desired_next)
+            if self._pf is not None:
+                m0 = measured if measured_ok else desired_next
+                for f, x0 in zip(self._pf, (desired_next, m0, desired_next), strict=True):
+                    f.reset(x0)
+                self._Cf.fill(desired_next)
+                self._Mf.fill(m0)
+                self._Ff.fill(desired_next)
             if self._P0 is None:
                 # no identification: a loose start, as weak as one sample of 1 % of this magnitude
                 s = 1e-2 * max(abs(desired_next), 1e-12)
                 P0 = np.eye(p + q) / (s * s)
-                self._rls.reset(P0=P0)
+                if self.estimator == "iv":
+                    self._rls.reset(P0=P0, A0=np.linalg.inv(P0))
+                else:
+                    self._rls.reset(P0=P0)
                 self._P0 = P0
                 self._start_info["rows"] = 1.0
                 self._set_trace_bound(P0)
@@ -308,6 +412,9 @@ class AdaptiveCompensator(Compensator):
         else:
             M[1:] = M[:-1]
             M[0] = measured
+            if self._pf is not None:
+                self._Mf[1:] = self._Mf[:-1]
+                self._Mf[0] = self._pf[1].step(measured)
             D[1:] = D[:-1]
             D[0] = desired_next
         if self.predictor == "ar":
@@ -315,10 +422,18 @@ class AdaptiveCompensator(Compensator):
         self._n_valid_m = self._n_valid_m + 1 if measured_ok else 0
         # RLS update (7)-(8) on the row that m_i completes: y = c_{i-d}, phi = [c_{i-d-1..i-d-p}, m_i..m_{i-q+1}]
         if self.adapt and self._n_seen > d + p and self._n_valid_m >= q:
-            phi = self._phi
-            phi[:p] = C[d + 1 : d + 1 + p]
-            phi[p:] = M[:q]
-            self._rls.update(phi, C[d])
+            phi, Cf = self._phi, self._Cf
+            phi[:p] = Cf[d + 1 : d + 1 + p]
+            phi[p:] = self._Mf[:q]
+            if self.estimator == "iv":
+                # instruments: the same commands, and for m_i..m_{i-q+1} the targets F_i..F_{i-q+1} set when the
+                # commands that produce them were computed (noise-free; F[0] is still F_{i+d} here)
+                z = self._z
+                z[:p] = phi[:p]
+                z[p:] = self._Ff[d : d + q]
+                self._rls.update(phi, Cf[d], z)
+            else:
+                self._rls.update(phi, Cf[d])
         theta = self._rls.theta
         self._flag_unstable = False
         if self.past_output == "model":
@@ -326,6 +441,9 @@ class AdaptiveCompensator(Compensator):
             F = self._F
             F[1:] = F[:-1]
             F[0] = float(self._E[d] @ D)  # new target: the desired force predicted d steps beyond f_{i+1}
+            if self._pf is not None:
+                self._Ff[1:] = self._Ff[:-1]
+                self._Ff[0] = self._pf[2].step(F[0])
             return self._model_law(theta)
         if self.check_stability:
             if self._mark_if_stable(theta):
@@ -394,18 +512,44 @@ class AdaptiveCompensator(Compensator):
         gain = float(np.real(np.prod(1.0 - r[bad])))
         return gain * np.atleast_1d(np.real(np.poly(r[~bad]))), True
 
+    def _law_polynomials(self, theta):
+        """(C, M, replaced) of the model law: C after NPZ-ignore (``_command_polynomial``) and M = th_m. With the IV
+        estimator a zero of C beyond the stability radius that M shares (a root of M within
+        ``COMMON_ROOT_TOL`` of it) is a common factor of the model q^-d C/M, which it leaves unchanged and which
+        an over-parameterised model's IV estimate may carry anywhere (docs/compensators.md, "Anchoring");
+        NPZ-ignore then replaces that factor by its DC value in M too, so the pair still cancels."""
+        p, q = self.p, self.q
+        cpoly, replaced = self._command_polynomial(theta)
+        mpoly = theta[p : p + q]
+        if not replaced or self.estimator != "iv" or q < 2 or not mpoly[0] != 0.0:
+            return cpoly, mpoly, replaced
+        rc = np.roots(np.concatenate(([1.0], -theta[:p])))
+        rm = list(np.roots(mpoly))
+        kept, gain = [], 1.0
+        for r in rc[np.abs(rc) >= self.stability_radius]:
+            if rm:
+                k = int(np.argmin([abs(r - x) for x in rm]))
+                if abs(r - rm[k]) <= COMMON_ROOT_TOL * max(1.0, abs(r)):
+                    gain *= 1.0 - rm.pop(k)
+        if gain == 1.0:
+            return cpoly, mpoly, replaced
+        kept = np.real(np.poly(rm)) if rm else np.ones(1)
+        m_new = np.zeros(q)
+        m_new[: kept.size] = float(mpoly[0]) * float(np.real(gain)) * kept
+        return cpoly, m_new, replaced
+
     def _model_law(self, th) -> float:
         """(A4): c_{i+1} = [sum_l th_m^l F_{i+d+2-l} - sum_{j>=1} C_j c_{i+1-j}] / C_0 with the targets F, the
         predicted desired forces, each set when its command was computed (= the model's own output y^
         while no limit clips the command): a feedforward filter M(q^-1)/C(q^-1) of the targets, stable
         whenever C is (NPZ-ignore makes it so); no measured force enters the command."""
-        C, F, p, q = self._C, self._F, self.p, self.q
-        cpoly, replaced = self._command_polynomial(th)
+        C, F, q = self._C, self._F, self.q
+        cpoly, mpoly, replaced = self._law_polynomials(th)
         self._flag_unstable = replaced
         if replaced:
             self._n_unstable += 1
         k = cpoly.size - 1
-        c = float(np.dot(th[p : p + q], F[:q])) - float(np.dot(cpoly[1:], C[:k]))
+        c = float(np.dot(mpoly, F[:q])) - float(np.dot(cpoly[1:], C[:k]))
         return c / float(cpoly[0])
 
     def _model_ok(self, theta, lead: int | None = None) -> bool:
@@ -428,6 +572,9 @@ class AdaptiveCompensator(Compensator):
         C = self._C
         C[1:] = C[:-1]
         C[0] = command
+        if self._pf is not None:
+            self._Cf[1:] = self._Cf[:-1]
+            self._Cf[0] = self._pf[0].step(command)
 
     # -- logging ------------------------------------------------------------------------------------
     def _estimates(self) -> dict[str, float]:
@@ -471,9 +618,8 @@ class AdaptiveCompensator(Compensator):
         NPZ-ignore. The measured-feedback law (A2) feeds back the measured force: None."""
         if self.past_output != "model":
             return None
-        th = self._rls.theta
-        cpoly, _ = self._command_polynomial(th)
-        return np.convolve(th[self.p : self.p + self.q], self._E[self.lead]), cpoly.copy()
+        cpoly, mpoly, _ = self._law_polynomials(self._rls.theta)
+        return np.convolve(mpoly, self._E[self.lead]), cpoly.copy()
 
     def _noise_gain(self, n_impulse: int = 512, refresh: int = 50) -> float:
         """2-norm of the first ``n_impulse`` samples of the impulse response from white noise on the desired force
@@ -492,8 +638,8 @@ class AdaptiveCompensator(Compensator):
         with np.errstate(over="ignore", invalid="ignore"):  # an unstable recursion may overflow: capped below
             if self.past_output == "model":
                 # (A4): targets F = E[d] . f, command = M(q^-1) F through 1/C(q^-1) (after NPZ-ignore)
-                cpoly, _ = self._command_polynomial(th)
-                h = self._lfilter(np.convolve(th[p : p + self.q], self._E[self.lead]), cpoly, x)
+                cpoly, mpoly, _ = self._law_polynomials(th)
+                h = self._lfilter(np.convolve(mpoly, self._E[self.lead]), cpoly, x)
             else:
                 fir = th[p : p + nf] @ self._E[self._future_idx]
                 h = self._lfilter(fir, np.concatenate(([1.0], -th[:p])), x)
@@ -511,6 +657,7 @@ class PaperAdaptiveCompensator(AdaptiveCompensator):
     _check_stability_default = False
     _past_output_default = "measured"
     _predictor_default = "lagrange"
+    _estimator_default = "ls"
 
     def __init__(
         self,

@@ -106,6 +106,7 @@ class RecursiveLeastSquares:
         self.n_trace_clips = 0
         self.n_covariance_resets = 0
         self.trace_clipped = False
+        self.clip_scale = 1.0  # the factor the last update scaled P by (1: not clipped)
 
     def update(self, phi, y: float) -> float:
         """One step of (7)-(8) with regressor ``phi`` and target ``y``; returns the prior error."""
@@ -127,10 +128,12 @@ class RecursiveLeastSquares:
         P += P.T  # keep P symmetric against round-off
         P *= 0.5
         self.trace_clipped = False
+        self.clip_scale = 1.0
         if self.trace_max is not None:
             tr = float(np.trace(P))
             if tr > self.trace_max:
-                P *= self.trace_max / tr
+                self.clip_scale = self.trace_max / tr
+                P *= self.clip_scale
                 self.trace_clipped = True
                 self.n_trace_clips += 1
         return err
