@@ -406,6 +406,8 @@ def run_test(
     if reference is None:
         reference = RunRecord({k: v[:0] for k, v in test.channels.items() if not k.startswith("Comp.")}, {}, "not run")
     metrics = compute_metrics(test, reference, cfg)
+    if callable(getattr(comp, "describe", None)):  # what an identified compensator fitted and chose (its fallbacks)
+        metrics["compensator_model"] = comp.describe()
     result = HybridTestResult(
         config=cfg.as_dict(),
         test=test,

@@ -106,7 +106,7 @@ def test_its_model_and_inverse_describe_the_plant():
     "kw, match",
     [
         ({"lead_steps": 0}, "lead_steps"),
-        ({"lead_steps": 21}, "lead_steps"),
+        ({"lead_steps": 101}, "lead_steps"),
         ({"taps": 8}, "taps"),
         ({"regularisation": -1.0}, "regularisation"),
         ({"na": -1}, "na"),

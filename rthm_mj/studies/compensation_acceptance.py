@@ -15,9 +15,18 @@ from rthm_mj.oracle import attach_diagnostics
 from rthm_mj.virtual_test import make_wind, run_reference, run_test
 
 OBJECTS = ("rot_thrust", "tower_top_displacement")
-#: +-20 % of the identified loop delay (21.9 ms on the design rig) put on the actuator's transport delay (whole
-#: 0.5 ms physics steps): 10 ms -> 14.5 / 5.5 ms
-DELAY_ERRORS_S = {"+20%": 0.0145, "-20%": 0.0055}
+#: the design rig's transport delay and identified loop delay (s, model scale)
+NOMINAL_TRANSPORT_DELAY_S = 0.010
+NOMINAL_LOOP_DELAY_S = 0.0219
+
+
+def rig_delay_errors(fraction: float = 0.2) -> dict[str, float]:
+    """+-``fraction`` of the identified loop delay put on the actuator's transport delay, in whole 0.5 ms physics
+    steps: 20 % -> 10 ms -> 14.5 / 5.5 ms; 10 % -> 12.0 / 8.0 ms."""
+    step = 0.0005
+    d = round(fraction * NOMINAL_LOOP_DELAY_S / step) * step
+    pct = f"{fraction:.0%}"
+    return {f"+{pct}": round(NOMINAL_TRANSPORT_DELAY_S + d, 4), f"-{pct}": round(NOMINAL_TRANSPORT_DELAY_S - d, 4)}
 # Two readings of "a 20 % error in the identified delay": the rig's delay changes after the identification
 # (``delay_error_rows``), or the identification itself is off by 20 % (``identified_delay_error_rows``).
 
@@ -100,16 +109,20 @@ def identified_delay_error_rows(
     return out
 
 
-def delay_error_rows(lc: int = 2, compensator: str = "preview-inverse", duration_full_s: float = 380.0) -> dict:
-    """``compensator`` identified on the nominal rig, tested on one whose transport delay is off by +-20 % of the
-    loop delay; ``none`` on the same rigs."""
+def delay_error_rows(
+    lc: int = 2, compensator: str = "preview-inverse", duration_full_s: float = 380.0, fractions=(0.2,), params=None
+) -> dict:
+    """``compensator`` (with ``params``) identified on the nominal rig, tested on one whose transport delay is
+    off by +-``fractions`` of the loop delay; ``none`` on the same rigs."""
     cfg = load_case(lc, duration_full_s=duration_full_s)
     wind = make_wind(cfg)
     ref = run_reference(cfg, wind)
     out = {}
-    for label, delay in DELAY_ERRORS_S.items():
+    errors = {k: v for f in fractions for k, v in rig_delay_errors(f).items()}
+    for label, delay in errors.items():
         rig = cfg.replace(transport_delay_s=delay)
-        comp = run_test(rig.replace(compensator=compensator), wind=wind, reference=ref, identify_on=cfg)
+        c = rig.replace(compensator=compensator, compensator_params=dict(params or {}))
+        comp = run_test(c, wind=wind, reference=ref, identify_on=cfg)
         none = run_test(rig.replace(compensator="none"), wind=wind, reference=ref)
         out[label] = {compensator: _row(comp), "none": _row(none)}
     return out
