@@ -27,6 +27,8 @@ def rig_delay_errors(fraction: float = 0.2) -> dict[str, float]:
     d = round(fraction * NOMINAL_LOOP_DELAY_S / step) * step
     pct = f"{fraction:.0%}"
     return {f"+{pct}": round(NOMINAL_TRANSPORT_DELAY_S + d, 4), f"-{pct}": round(NOMINAL_TRANSPORT_DELAY_S - d, 4)}
+
+
 # Two readings of "a 20 % error in the identified delay": the rig's delay changes after the identification
 # (``delay_error_rows``), or the identification itself is off by 20 % (``identified_delay_error_rows``).
 
