@@ -142,8 +142,10 @@ def _step_by_step_growth(name: str, tau: float, rate_sensors: str, n_steps: int 
         rig.advance()
         y[k] = float(Cx @ rig.x) - x0
     third = n_steps // 3
-    e1 = np.sqrt(np.mean(y[third : 2 * third] ** 2))
-    e2 = np.sqrt(np.mean(y[2 * third :] ** 2))
+    # about each third's mean: a stable loop may settle to a shifted equilibrium (preview-inverse at 19 ms: a DC
+    # offset 150x the decaying oscillation in the last third), which is no mode
+    e1 = np.std(y[third : 2 * third])
+    e2 = np.std(y[2 * third :])
     return (e2 / e1) ** (1.0 / third), rho
 
 
@@ -155,7 +157,9 @@ def _step_by_step_growth(name: str, tau: float, rate_sensors: str, n_steps: int 
         ("poly2", 0.106, "derived"),  # unstable: a 20 Hz loop mode
         ("poly2", 0.087, "derived"),
         ("poly2", 0.1485, "ideal"),  # unstable: a 22 Hz loop mode
-        ("preview-inverse", 0.019, "derived"),  # unstable: its inverse fit breaks down, tower mode
+        # stable since the dead time is read off the record (nk = 2, look-ahead 2); with the one-step dead time
+        # imposed before, its inverse fit broke down here (unstable, tower mode)
+        ("preview-inverse", 0.019, "derived"),
         ("preview-inverse", 0.016, "derived"),
         ("preview-inverse", 0.010, "ideal"),
     ],
