@@ -3,13 +3,16 @@ estimator (``estimator="ls"``, before issue 9), the instrumental-variable one (`
 the optional 1 Hz regression prefilter (``prefilter_hz=1``), at load-cell noise 0, the default and twice the default
 (issue 9: "drifts 7.9 -> 15.8 ms against a true 11.9 ms").
 
-    python benchmarks/bench_rls_drift.py [--lc 2] [--duration 380] [--json] [--cost]
+    python benchmarks/bench_rls_drift.py [--lc 2] [--duration 380] [--json] [--cost] [--study]
 
 Prints, per estimator and noise level: the estimate (model-scale ms) at the first exchange, a quarter, half and the end
 of the test, the drift end - start, the mean over the last quarter; thrust and displacement J1 / J3 (%); the RLS
 guards' counters. Beside it the true delay two ways: the loop delay the identification measures (2 Hz sine,
 cross-correlation) less one exchange (the compensator's tau, ``compensation/`` pairing), and the phase delay of the
 rig's noise-free pulse response (``rthm_mj.oracle.true_pulse_response``) at 0.2, 1 and 2 Hz, model scale.
+``--study``: the open-loop study of ``rthm study compensators`` (LC1-3, 380 s full scale, the paper's pure 22 ms
+delay, default noise: a loading model that p = 2, q = 3 represents, so there the delay estimate has a true value)
+with each estimator: the delay estimate at the end and max / RMS / 99.9th percentile of |Ec - 1|.
 ``--cost``: the median compute time per exchange of the whole test loop (us) with each estimator and with
 ``preview-inverse``, in this one process, three repetitions each (ratios only mean something within one call).
 """
@@ -60,6 +63,28 @@ def drift_row(result) -> dict:
     return row
 
 
+def study(duration: float) -> int:
+    """``rthm study compensators --algorithms adaptive`` (its run_study, one algorithm) with each estimator."""
+    from rthm_mj.studies import compensators as st
+
+    for lc in (1, 2, 3):
+        s = st.StudySettings(lc=lc, duration_s=duration, algorithms=("adaptive",))
+        seeds = st._streams(s.effective_seed)
+        clean, _ = st.desired_thrust(s.lc, s.duration_s, s.dt_s, s.effective_seed, s.source, s.wind_dt_s)
+        fed = clean + np.random.default_rng(seeds["desired"]).standard_normal(clean.size) * s.noise_desired_N
+        ident = st.identification_record(s, float(clean.mean()), float(clean.std()), seeds)
+        for est, params in ESTIMATORS.items():
+            r = st.run_one("adaptive", s, fed, clean, ident, seeds, **params)
+            m = st.ec_metrics(r["applied"], clean, int(round(s.warmup_s / s.dt_s)))
+            print(
+                f"study LC{lc} {est:>8}: delay estimate at the end {r['estimates']['delay_s'] * 1e3:6.2f} ms "
+                f"(true {s.loop_delay_s * 1e3:.1f}) | |Ec - 1| max / RMS / p99.9 {m['max_abs_ec_error_percent']:.2f} / "
+                f"{m['rms_ec_error_percent']:.3f} / {m['p99_9_abs_ec_error_percent']:.2f} %",
+                flush=True,
+            )
+    return 0
+
+
 def cost(lc: int, duration: float) -> int:
     base = load_case(lc, duration_full_s=duration, compensator="adaptive")
     wind = make_wind(base)
@@ -87,7 +112,10 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=380.0)
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--cost", action="store_true", help="only the cost per exchange of each estimator")
+    ap.add_argument("--study", action="store_true", help="only the open-loop study (LC1-3) with each estimator")
     args = ap.parse_args(argv)
+    if args.study:
+        return study(args.duration)
     if args.cost:
         return cost(args.lc, args.duration)
     base = load_case(args.lc, duration_full_s=args.duration, compensator="adaptive")
