@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import sys
 import tempfile
@@ -36,9 +37,9 @@ def _lc2_once(cfg):
 
     t0, c0 = time.perf_counter(), time.process_time()
     wind = make_wind(cfg)
-    t_wind = time.perf_counter() - t0
+    t_wind, c_wind = time.perf_counter() - t0, time.process_time() - c0
     res = run_test(cfg, wind=wind)
-    return time.perf_counter() - t0, time.process_time() - c0, t_wind, res
+    return time.perf_counter() - t0, time.process_time() - c0, (t_wind, c_wind), res
 
 
 def measure_one_core(repeats: int, cpu: int) -> dict:
@@ -47,12 +48,13 @@ def measure_one_core(repeats: int, cpu: int) -> dict:
     os.sched_setaffinity(0, {cpu})
     cfg = load_case(2)
     _lc2_once(load_case(2, duration_full_s=20.0))  # warm-up: imports, numba caches
-    walls, cpus, winds, timings = [], [], [], []
+    walls, cpus, winds, wind_cpus, timings = [], [], [], [], []
     for _ in range(repeats):
-        wall, cpu_s, t_wind, res = _lc2_once(cfg)
+        wall, cpu_s, (t_wind, c_wind), res = _lc2_once(cfg)
         walls.append(wall)
         cpus.append(cpu_s)
         winds.append(t_wind)
+        wind_cpus.append(c_wind)
         timings.append(res.summary()["timing"])
     med = {k: statistics.median(t[k] for t in timings) for k in timings[0]}
     return {
@@ -63,6 +65,7 @@ def measure_one_core(repeats: int, cpu: int) -> dict:
         # CPU time of this process: what the wall time is on an idle core (on a shared machine wall > CPU)
         "lc2_cpu_s": statistics.median(cpus),
         "wind_generation_s": statistics.median(winds),
+        "wind_generation_cpu_s": statistics.median(wind_cpus),
         **{f"test_loop_{k}": v for k, v in med.items()},
     }
 
@@ -70,9 +73,17 @@ def measure_one_core(repeats: int, cpu: int) -> dict:
 def measure_table(cores: int) -> dict:
     from rthm_mj.table import compute_table
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
+    kids0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     rows = compute_table(workers=cores)
-    return {"table_wall_s": time.perf_counter() - t0, "table_runs": sum(len(v) for v in rows.values())}
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)  # the worker processes, ended and waited for
+    cpu = time.process_time() - c0 + (kids.ru_utime - kids0.ru_utime) + (kids.ru_stime - kids0.ru_stime)
+    return {
+        "table_wall_s": time.perf_counter() - t0,
+        # CPU of this process and its workers: idle cores need at least this over the number of cores
+        "table_cpu_s": cpu,
+        "table_runs": sum(len(v) for v in rows.values()),
+    }
 
 
 def measure_sweep(cores: int, duration: float) -> dict:
@@ -88,9 +99,15 @@ def measure_sweep(cores: int, duration: float) -> dict:
     out = {"sweep_runs": len(spec.runs()), "sweep_duration_full_s": duration}
     with tempfile.TemporaryDirectory() as tmp:
         for w in (1, cores):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
+            kids0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             rep = sw.run_sweep(spec, f"{tmp}/w{w}", workers=w, progress=False)
             out[f"sweep_{w}_workers_s"] = time.perf_counter() - t0
+            kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+            # CPU of this process and the worker processes (ended and waited for): the work, whatever the load
+            out[f"sweep_{w}_workers_cpu_s"] = (
+                time.process_time() - c0 + (kids.ru_utime - kids0.ru_utime) + (kids.ru_stime - kids0.ru_stime)
+            )
             out[f"sweep_{w}_workers_failed"] = rep.failed
     out["sweep_speedup"] = out["sweep_1_workers_s"] / out[f"sweep_{cores}_workers_s"]
     return out
@@ -157,6 +174,12 @@ def main(argv=None) -> int:
         f"{m['wind_generation_s']:.2f} s ({m['wind_generation_speedup_over_turbsim']:.0f}x)"
     )
     print(f"LC2 CPU time {m['lc2_cpu_s']:.2f} s (the wall time of an idle core; wall {m['lc2_wall_s']:.2f} s)")
+    print(f"wind generation CPU {m['wind_generation_cpu_s']:.2f} s")
+    if "table_cpu_s" in m:
+        print(
+            f"rthm table CPU (this process + workers) {m['table_cpu_s']:.1f} s: {args.cores} idle cores need >= "
+            f"{m['table_cpu_s'] / args.cores:.1f} s"
+        )
     print(f"physics exchange median {m['test_loop_physics_exchange_median_us']:.0f} us (20 MuJoCo steps)")
     return 0
 

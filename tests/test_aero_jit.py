@@ -186,6 +186,25 @@ def test_without_numba_the_numpy_path_runs():
     assert out.stdout.split() == ["False", "True", "True"]
 
 
+@needs_numba
+def test_kernels_compile_in_memory_where_no_cache_directory_is_writable():
+    """No cache locator available (as where neither the package's __pycache__ nor the user's cache directory is
+    writable; simulated with NUMBA_CACHE_LOCATOR_CLASSES naming one that never applies): the import does not
+    fail, the kernels compile without a cache and give the numpy gather's numbers."""
+    code = (
+        "import numpy as np; from rthm_mj.aero.wind import gather;"
+        "d = np.arange(36.0).reshape(4, 9); out = np.empty(1);"
+        "print(type(gather.gather._cache).__name__,"
+        " gather.gather(d, 0, 1, 0.25, np.array([0.5]), np.array([1.5]), 0.0, 1.0, 0.0, 1.0, 3, 3, 1e-9, out), out[0])"
+    )
+    env = dict(os.environ, NUMBA_CACHE_LOCATOR_CLASSES="IPythonCacheLocator")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    cache, status, value = out.stdout.split()
+    # bilinear at (y, z) = (0.5, 1.5) cells between rows 0 and 1 (weight 1/4): 9 a + 3 y + z of the grid
+    assert cache == "NullCache" and status == "-1" and float(value) == 0.25 * 9 + 0.5 * 3 + 1.5
+
+
 def _metrics_json(env_numba: str, duration: str) -> dict:
     import json
 
