@@ -3,7 +3,7 @@ estimator (``estimator="ls"``, before issue 9), the instrumental-variable one (`
 the optional 1 Hz regression prefilter (``prefilter_hz=1``), at load-cell noise 0, the default and twice the default
 (issue 9: "drifts 7.9 -> 15.8 ms against a true 11.9 ms").
 
-    python benchmarks/bench_rls_drift.py [--lc 2] [--duration 380] [--json] [--cost] [--study]
+    python benchmarks/bench_rls_drift.py [--lc 2] [--duration 380] [--json] [--cost] [--study] [--seeds K ...]
 
 Prints, per estimator and noise level: the estimate (model-scale ms) at the first exchange, a quarter, half and the end
 of the test, the drift end - start, the mean over the last quarter; thrust and displacement J1 / J3 (%); the RLS
@@ -13,6 +13,8 @@ rig's noise-free pulse response (``rthm_mj.oracle.true_pulse_response``) at 0.2,
 ``--study``: the open-loop study of ``rthm study compensators`` (LC1-3, 380 s full scale, the paper's pure 22 ms
 delay, default noise: a loading model that p = 2, q = 3 represents, so there the delay estimate has a true value)
 with each estimator: the delay estimate at the end and max / RMS / 99.9th percentile of |Ec - 1|.
+``--seeds K ...``: J1 / J3 of thrust and displacement of ``--lc`` at default noise with the least-squares and the
+IV estimator, for each of these wind-and-noise seeds (is a difference between the two larger than a seed's?).
 ``--cost``: the median compute time per exchange of the whole test loop (us) with each estimator and with
 ``preview-inverse``, in this one process, three repetitions each (ratios only mean something within one call).
 """
@@ -85,6 +87,20 @@ def study(duration: float) -> int:
     return 0
 
 
+def seeds(lc: int, duration: float, seed_list) -> int:
+    for seed in seed_list:
+        base = load_case(lc, duration_full_s=duration, compensator="adaptive", seed=seed)
+        wind = make_wind(base)
+        reference = run_reference(base, wind)
+        parts = []
+        for est in ("ls", "iv"):
+            m = run_test(base.replace(compensator_params=ESTIMATORS[est]), reference=reference, wind=wind).metrics
+            js = "/".join(f"{m[k][j]:.3f}" for k in QUANTITIES for j in ("J1_percent", "J3_percent"))
+            parts.append(f"{est} {js}")
+        print(f"{base.name} seed {seed}, thrust J1/J3/disp J1/J3 (%): " + " | ".join(parts), flush=True)
+    return 0
+
+
 def cost(lc: int, duration: float) -> int:
     base = load_case(lc, duration_full_s=duration, compensator="adaptive")
     wind = make_wind(base)
@@ -113,7 +129,10 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--cost", action="store_true", help="only the cost per exchange of each estimator")
     ap.add_argument("--study", action="store_true", help="only the open-loop study (LC1-3) with each estimator")
+    ap.add_argument("--seeds", type=int, nargs="+", help="only J1 / J3 with ls and iv for these seeds")
     args = ap.parse_args(argv)
+    if args.seeds:
+        return seeds(args.lc, args.duration, args.seeds)
     if args.study:
         return study(args.duration)
     if args.cost:
