@@ -5,11 +5,13 @@ SI, model-scale time.
 
 * **Rate sensors** (``rate_sensor_model``): the loop reads the tower-top velocity v_k and acceleration a_k at t_k.
   ``"ideal"``: the rig's own, v = Cv x, a = Cv A x (the velocity rows of the continuous model: the acceleration
-  sensor is evaluated on the state with the force lag's state, so no command feeds through). ``"derived"``
+  sensor is evaluated on the state with the force lag's state, so no command feeds through; with no force lag,
+  ``force_lag_s = 0``, the rig's acceleration would also see the applied force directly, which this leaves out:
+  it matters only for ``preview-inverse`` with the ideal sensor, the one user of the acceleration). ``"derived"``
   (``rthm_mj.physical``, the default): the Savitzky-Golay differentiator of the displacement x_k = Cx x, v_k =
   sum_j dv_j x_{k-j} / dt, a_k = sum_j da_j x_{k-j} / dt^2 over the last ``RATE_WINDOW`` samples, with its lag
-  and its gain at every frequency (at the 20-25 Hz of a loop mode the 7-sample cubic differentiator has turned
-  the velocity's phase by tens of degrees, where at the 3 Hz tower mode it is +0.7 deg).
+  and its gain at every frequency (against an ideal velocity sensor: gain 1.0065 and phase +0.7 deg at the 3 Hz
+  tower mode, but 2.0 and -59 deg at 20 Hz, 1.9 and -74 deg at 22 Hz, where poly2's loop mode lies).
 * **Rotor** (linearised, quasi-steady): f_{k+1} = -c v_k (c = dT/dV_rel at model scale), and the preview of lead L
   made at t_k (``rthm_mj.aero.preview``: the thrust L steps after f_{k+1}, the hub velocity extrapolated as the
   free oscillation at the compensator's ``preview_mode_hz``, omega) P^L_k = -c v^L_k with v^L_k = cos(omega L dt)
