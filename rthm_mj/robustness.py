@@ -282,10 +282,12 @@ def summarise(spec: RobustnessSpec, out_dir: str | Path) -> dict:
             full.append(json.loads(p.read_text()) if p.is_file() else {})
         n = len(mine)
         stopped = sum(r.get("status") != "ok" or r.get("test_status") != "completed" for r in mine)
+        failed = sum(r.get("status") != "ok" for r in mine)  # could not run (e.g. its identification refused)
         unstable = sum(bool(_dig(m, ("linear_stability", "unstable"))) for m in full)
         entry = {
             "runs": n,
             "fraction_stopped": stopped / n if n else None,
+            "fraction_failed": failed / n if n else None,
             "fraction_unstable": unstable / n if n else None,
         }
         values = {}
@@ -336,7 +338,8 @@ def format_summary(s: dict) -> str:
             vals = "".join(f"{e[k][stat]:14.2f}" if e[k][stat] is not None else f"{'-':>14}" for k in keys)
             lines.append(f"{c if stat == 'median' else '':<12}{stat:<8}{vals}")
         lines.append(
-            f"{'':<12}{'stopped':<8}{100 * (e['fraction_stopped'] or 0):13.0f}%   unstable (linear) "
+            f"{'':<12}{'stopped':<8}{100 * (e['fraction_stopped'] or 0):13.0f}%   (of which failed to run "
+            f"{100 * (e.get('fraction_failed') or 0):.0f}%)   unstable (linear) "
             f"{100 * (e['fraction_unstable'] or 0):.0f}%   ({e['runs']} runs)"
         )
     lines.append("ranking (fewest stopped/unstable, then lowest median thrust J3): " + " > ".join(s["ranking"]))
