@@ -376,9 +376,10 @@ def tower_mode_of(Acl: np.ndarray, rig: RigModel, dt: float, band: float = 0.3) 
     input B) to the tower-top displacement Cx. Nearest in frequency alone can pick a compensator pole that the rig
     cancels: ``preview-inverse``'s inverse has a pole on the rig's antiresonance (|z| = 0.998 near the tower
     mode, zeta ~0.01), which is neither excited by the rotor nor seen at the tower top."""
-    lam, V = np.linalg.eig(Acl)
+    # left and right eigenvectors (no inverse of V: the delay line and an FIR's shift register give a defective
+    # eigenvalue 0, V singular)
+    lam, VL, V = scipy.linalg.eig(Acl, left=True, right=True)
     n = rig.A.shape[0]
-    W = np.linalg.inv(V)
     with np.errstate(divide="ignore", invalid="ignore"):  # the delay line's poles at z = 0: s = -inf
         s = np.log(lam.astype(complex)) / dt
     f = np.abs(s.imag) / (2.0 * math.pi)
@@ -386,7 +387,8 @@ def tower_mode_of(Acl: np.ndarray, rig: RigModel, dt: float, band: float = 0.3) 
     if pick.size == 0 or rig.Cx is None:
         hz, zeta = mode_of(lam, rig.f1_hz, dt)
         return hz, zeta, lam
-    residue = np.abs(rig.Cx @ V[:n, pick]) * np.abs(W[pick, :n] @ rig.B)
+    wv = np.abs(np.sum(VL[:, pick].conj() * V[:, pick], axis=0))  # w_i^H v_i: the residue's normalisation
+    residue = np.abs(rig.Cx @ V[:n, pick]) * np.abs(VL[:n, pick].conj().T @ rig.B) / np.maximum(wv, 1e-300)
     k = int(pick[np.argmax(residue)])
     return float(abs(s[k]) / (2.0 * math.pi)), float(-s[k].real / abs(s[k])), lam
 

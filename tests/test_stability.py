@@ -289,10 +289,9 @@ def test_simulation_confirms_the_predicted_critical_delay(name, params, sensors)
             res = run_test(cfg.replace(transport_delay_s=tau), reference=ref, wind=wind)
             out[f] = _unstable_in_simulation(res, rep.critical_mode_hz, rep.tower_mode_hz, cfg.force_limit_N)
     # measured (LC2, TI 1 %, 40 s model), below / above: none (87.0 ms, 3.15 Hz) growth 0.90 / 8.8; poly2
-    # (96.5 ms, 21.7 Hz) growth 0.84 / command at the force limit 46 % of the second half; preview-inverse
-    # (17.5 ms, 3.0 Hz: its inverse fit breaks down) growth 1.33 / stopped by the stroke limit at 18 s; held
-    # adaptive (121 ms, 3.3 Hz) 1.33 / stroke at 17 s; poly2 with the ideal sensor (135 ms, 24 Hz) growth 1.10 /
-    # force limit 48 %
+    # (96.5 ms, 21.7 Hz) growth 0.84 / command at the force limit 46 % of the second half; held adaptive
+    # (108.5 ms, 3.4 Hz) 1.76 / stroke at 20 s; poly2 with the ideal sensor (135 ms, 24 Hz) growth 1.10 / force
+    # limit 48 %. preview-inverse: no critical delay in the range, at 200 ms growth 1.51, no saturation
     assert not out[0.9][0], out[0.9][1]
     assert out[1.1][0], out[1.1][1]
 

@@ -162,6 +162,7 @@ def _step_by_step_growth(name: str, tau: float, rate_sensors: str, n_steps: int 
         ("preview-inverse", 0.019, "derived"),
         ("preview-inverse", 0.016, "derived"),
         ("preview-inverse", 0.010, "ideal"),
+        ("preview-inverse", 0.2, "derived"),  # its look-ahead of 20 steps through the linearised preview
     ],
 )
 def test_loop_matrix_predicts_the_growth_of_the_loop_run_step_by_step(name, tau, sensors):
@@ -173,3 +174,17 @@ def test_loop_matrix_predicts_the_growth_of_the_loop_run_step_by_step(name, tau,
     # antiresonance (|z| 0.998), cancelled by the rig's zero and so hardly excited: a faster-decaying mode shows
     assert growth == pytest.approx(rho, abs=1.5e-3)
     assert (growth > 1.0) == (rho > 1.0)
+
+
+def test_tower_mode_of_a_defective_loop_matrix():
+    """At zero delay preview-inverse's loop matrix has a defective eigenvalue 0 (shift registers): the tower mode
+    is still found (left and right eigenvectors, no inverse of the eigenvector matrix), with the aerodynamic
+    damping kept (reference: zeta 0.0388)."""
+    from rthm_mj.stability import tower_mode_of
+
+    cfg = load_case(2)
+    aero = aero_damping(cfg)
+    loop = _Loop(cfg, aero.dT_dV_N_per_mps / SCALE.factor("damping"), aero.thrust_N / SCALE.factor("force"))
+    hz, zeta, _ = tower_mode_of(loop.matrix("preview-inverse", 0.0), loop.rig, cfg.dt_exchange_s)
+    assert hz == pytest.approx(3.17, abs=0.05)
+    assert 0.035 < zeta < 0.045  # measured 0.0397; the inverse's own pole there has zeta 0.010

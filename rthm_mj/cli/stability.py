@@ -50,7 +50,7 @@ def format_report(d: dict) -> str:
         f"{'compensator':<16}{'tower zeta':>11}{'f (Hz)':>8}{'|z|max':>8}{'crit. delay':>13}{'at (Hz)':>9}"
         f"{'margin':>9}{'noise gain':>12}",
     ]
-    fmt = lambda v, spec: "-" if v is None else format(v, spec)
+    fmt = lambda v, spec: format("-", ">" + spec.split(".")[0]) if v is None else format(v, spec)
     for name, c in d["compensators"].items():
         if "note" in c and c["tower_mode_zeta"] is None:
             lines.append(f"{name:<16}  {c['note']}")
