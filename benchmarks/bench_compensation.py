@@ -15,6 +15,15 @@ def _fmt(name: str, row: dict) -> str:
     return f"  {name:<18}{th['J1']:8.2f}{th['J3']:8.3f}{dp['J1']:9.2f}{dp['J3']:8.3f}   {row.get('status', '')[:40]}"
 
 
+def _cost_line(c: dict) -> str:
+    us = ", ".join(f"{k} {v:.0f}" for k, v in c.items())
+    return (
+        f"cost per exchange (median of interleaved runs, us, one process): {us}; preview-inverse / adaptive "
+        f"(least squares, the default before issue 9) {c['preview-inverse'] / c['adaptive']:.2f}, / adaptive-iv "
+        f"{c['preview-inverse'] / c['adaptive-iv']:.2f}"
+    )
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=380.0)
@@ -26,8 +35,7 @@ def main(argv=None) -> int:
     from rthm_mj.studies import compensation_acceptance as ca
 
     if args.cost_only:
-        c = ca.cost_rows()
-        print(f"cost per exchange (median, us, one process): {c}  ratio {c['preview-inverse'] / c['adaptive']:.2f}")
+        print(_cost_line(ca.cost_rows()))
         return 0
     out: dict = {"duration_full_s": args.duration, "load_cases": {}}
     head = f"  {'':<18}{'thr J1':>8}{'thr J3':>8}{'disp J1':>9}{'disp J3':>8}"
@@ -60,8 +68,7 @@ def main(argv=None) -> int:
             for name, row in out["as_built"].items():
                 print(_fmt(name, row))
             print(_fmt("oracle", out["as_built"]["preview-inverse"]["oracle"]))
-            c = out["cost_us"]
-            print(f"cost per exchange (median, us, one process): {c}  ratio {c['preview-inverse'] / c['adaptive']:.2f}")
+            print(_cost_line(out["cost_us"]))
     if args.json:
         from rthm_mj.jsonio import dumps
 

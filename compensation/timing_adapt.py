@@ -42,6 +42,8 @@ WARMUP = 300
 DEAD_BAND_STEPS = 0.15
 #: the applied correction moves by at most this per exchange (0.73 exchanges in 73 exchanges, 0.7 s)
 RATE_STEPS = 0.01
+#: the minimum of J is searched every this many exchanges (J changes by 1 / WINDOW per exchange: 4 % in 10)
+SEARCH_EVERY = 10
 #: the evaluation point lies this many exchanges behind the newest prediction, so that +-2 exchanges around it
 #: are interpolated from predictions already made (none from the future)
 _BACK = 3
@@ -131,7 +133,8 @@ class TimingEstimator:
         self._J += r * r
         if self.n < WARMUP:
             return
-        self.estimate_steps = self._minimum()
+        if self.n % SEARCH_EVERY == 0:
+            self.estimate_steps = self._minimum()
         target = self.estimate_steps if abs(self.estimate_steps) > DEAD_BAND_STEPS else 0.0
         target = min(max(target, self.lowest), self.highest)
         step = min(max(target - self.offset_steps, -RATE_STEPS), RATE_STEPS)

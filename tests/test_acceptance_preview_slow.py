@@ -3,6 +3,7 @@ The numbers are printed by `python benchmarks/bench_compensation.py`."""
 
 import pytest
 
+from rthm_mj.aero.bem import jit
 from rthm_mj.studies import compensation_acceptance as ca
 
 pytestmark = pytest.mark.slow
@@ -28,18 +29,15 @@ def test_a_20_percent_error_in_the_identified_delay_still_beats_no_compensation(
             assert rows["preview-inverse"][key]["J3"] < rows["none"][key]["J3"], (label, key)
 
 
-def test_a_20_percent_change_of_the_rigs_delay_after_identification():
-    """The rig's transport delay changed after the identification (10 -> 14.5 / 5.5 ms). Displacement J3 beats
-    none both ways and thrust J3 at +20 %; at -20 % the feedforward inverse leads the measured thrust by 5-9 ms
-    (the 5.5 ms delay changes the sampled response's shape, not only its delay) and the thrust's roughness at the
-    exchange rate makes that worse than no compensation's 17 ms lag (measured: 1.9 vs 1.2 % at 380 s)."""
-    rows = ca.delay_error_rows()
+def test_a_10_and_20_percent_change_of_the_rigs_delay_after_identification():
+    """The rig's transport delay changed after the identification (10 -> 12.0 / 8.0 / 14.5 / 5.5 ms): thrust and
+    displacement J3 beat none every way. At -20 % the rig has become faster than its model and, without the online
+    timing correction, the feedforward inverse led the measured thrust by ~7 ms: thrust J3 1.90 % against none's
+    1.18 %; with it 0.49 % (measured at 380 s)."""
+    rows = ca.delay_error_rows(fractions=(0.1, 0.2))
     for label in rows:
-        assert (
-            rows[label]["preview-inverse"]["tower_top_displacement"]["J3"]
-            < rows[label]["none"]["tower_top_displacement"]["J3"]
-        )
-    assert rows["+20%"]["preview-inverse"]["rot_thrust"]["J3"] < rows["+20%"]["none"]["rot_thrust"]["J3"]
+        for key in OBJ:
+            assert rows[label]["preview-inverse"][key]["J3"] < rows[label]["none"][key]["J3"], (label, key)
 
 
 def test_as_built_tower_beats_no_compensation_on_thrust():
@@ -47,10 +45,12 @@ def test_as_built_tower_beats_no_compensation_on_thrust():
     assert rows["preview-inverse"]["rot_thrust"]["J3"] < rows["none"]["rot_thrust"]["J3"]
 
 
-def test_cost_per_exchange_near_1_5x_of_the_adaptive_default():
-    """Issue 9's target is 1.5x; measured 1.50-1.59x in repeated runs on the shared machine (one extra rotor step
-    per exchange), so the target is not met with certainty and `python benchmarks/bench_compensation.py` reports
-    the ratio. Held here at 1.75x: one-process medians of two loops swing by ~10 % with the machine's load, and a
-    regression (e.g. a second look-ahead step: ~2x) must still fail."""
+def test_cost_per_exchange_within_1_5x_of_the_adaptive_default_before():
+    """Issue 9's target: 1.5x the cost per exchange of the default before it (adaptive, least squares). Measured
+    1.25-1.31x with the compiled BEM kernels (numba, a dependency; medians of interleaved runs in one process); the
+    1.5x bound leaves ~15 % for the machine's load, which one-process medians swing by. With the numpy reference
+    path (RTHM_MJ_NUMBA=0) the preview's second rotor step costs relatively more: measured 1.58-1.78x, held at 2x
+    (a regression such as a second look-ahead step per exchange still fails)."""
     cost = ca.cost_rows()
-    assert cost["preview-inverse"] <= 1.75 * cost["adaptive"], cost
+    bound = 1.5 if jit.available() else 2.0
+    assert cost["preview-inverse"] <= bound * cost["adaptive"], cost

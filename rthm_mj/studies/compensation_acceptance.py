@@ -145,14 +145,28 @@ def as_built_rows(lc: int = 2, compensator: str = "preview-inverse", duration_fu
     return out
 
 
-def cost_rows(lc: int = 2, compensators=("adaptive", "preview-inverse"), duration_full_s: float = 120.0) -> dict:
-    """Median compute time per exchange of the test loop (us), each compensator, in one process (ratios only
+#: the compensators timed by ``cost_rows``: name -> (compensator, parameters). "adaptive" is the default before
+#: issue 9 as it was (least-squares RLS: ``estimator="ls"`` keeps it bit for bit), the baseline of the 1.5x target;
+#: "adaptive-iv" the adaptive compensator's present default (instrumental variables)
+COST_ROWS = {
+    "adaptive": ("adaptive", {"estimator": "ls"}),
+    "adaptive-iv": ("adaptive", {}),
+    "preview-inverse": ("preview-inverse", {}),
+}
+
+
+def cost_rows(lc: int = 2, rows=tuple(COST_ROWS), duration_full_s: float = 120.0, repeats: int = 2) -> dict:
+    """Median compute time per exchange of the test loop (us) of each of ``rows`` (``COST_ROWS``), in one
+    process, the runs interleaved ``repeats`` times (row 1, row 2, ..., row 1, ...) and the median of their
+    medians kept, so that a change of the machine's load during the call falls on every row alike (ratios only
     mean something within one call)."""
     cfg = load_case(lc, duration_full_s=duration_full_s)
     wind = make_wind(cfg)
     ref = run_reference(cfg, wind)
-    out = {}
-    for comp in compensators:
-        r = run_test(cfg.replace(compensator=comp), wind=wind, reference=ref)
-        out[comp] = float(np.median(r.test["StepWall_[s]"]) * 1e6)
-    return out
+    seen: dict[str, list[float]] = {k: [] for k in rows}
+    for _ in range(repeats):
+        for key in rows:
+            comp, params = COST_ROWS[key]
+            r = run_test(cfg.replace(compensator=comp, compensator_params=params), wind=wind, reference=ref)
+            seen[key].append(float(np.median(r.test["StepWall_[s]"]) * 1e6))
+    return {k: float(np.median(v)) for k, v in seen.items()}
