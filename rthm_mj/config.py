@@ -17,6 +17,7 @@ from typing import Any
 from rthm_mj.compensation.registry import NAMES as COMPENSATORS
 from rthm_mj.compensation.registry import check_params as check_compensator_params
 from rthm_mj.errors import ConfigError
+from rthm_mj.hybrid import SafetyLimits
 from rthm_mj.validate import Range
 
 TOWER_VARIANTS = ("design", "as-built")
@@ -106,16 +107,16 @@ class TestConfig:
     # tower-top velocity and acceleration of the test: "derived" from the (noisy) displacement measurement, as in
     # the paper's rig (rthm_mj.physical), or "ideal" (noise-free); the reference's are always ideal
     rate_sensors: str = "derived"
-    force_limit_N: float = 10.0
-    stroke_limit_m: float = 0.05
-    tracking_limit_N: float = 0.5  # force-error interlock (sustained 0.2 s), see hybrid.SafetyLimits
+    force_limit_N: float = SafetyLimits.force_limit_N
+    stroke_limit_m: float = SafetyLimits.stroke_limit_m
+    tracking_limit_N: float = SafetyLimits.tracking_limit_N  # force-error interlocks: hybrid.SafetyLimits (why)
     energy_limit_J: float | None = None  # energy-error interlock (model-scale J, None = off), rthm_mj.energy
     # fatigue: Woehler exponent of the damage-equivalent loads (4 steel tower, 10 composites), rthm_mj.fatigue
     wohler_exponent: float = 4.0
-    error_rms_limit_N: float = 0.25  # force-error RMS (energy) over error_window_s, see hybrid.SafetyLimits
-    error_window_s: float = 1.0
-    oscillation_limit_N: float = 0.4  # oscillation interlock: oscillation_count sign changes beyond this
-    oscillation_count: int = 4
+    error_rms_limit_N: float = SafetyLimits.error_rms_limit_N  # error RMS (energy) over error_window_s
+    error_window_s: float = SafetyLimits.error_window_s
+    oscillation_limit_N: float = SafetyLimits.oscillation_limit_N  # oscillation_count sign changes beyond this
+    oscillation_count: int = SafetyLimits.oscillation_count
     # tower variants: the test's physical tower and the reference's
     tower: str = "design"
     reference_tower: str = "design"

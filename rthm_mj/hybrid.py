@@ -126,14 +126,19 @@ class SafetyLimits:
     energy_limit_J: float | None = None
     # Error energy over a window: the RMS of (measured - desired) over the last error_window_s beyond
     # error_rms_limit_N stops the test (an oscillating error that never stays beyond tracking_limit_N for long).
-    # Normal runs stay near 0.03 N (LC2, adaptive; LC3 ~0.06 N): the default leaves a margin of about 4-8x.
-    error_rms_limit_N: float = 0.25
+    error_rms_limit_N: float = 0.3
     error_window_s: float = 1.0
     # Oscillation: oscillation_count sign changes of the force error within error_window_s, each with
-    # |error| > oscillation_limit_N, stop the test (a loop ringing up before its RMS grows large). The start-up
-    # transient of poly2 at LC3 swings by up to 0.26 N: the default lies above it.
-    oscillation_limit_N: float = 0.4
+    # |error| > oscillation_limit_N, stop the test (a loop ringing up before its RMS grows large).
+    oscillation_limit_N: float = 0.6
     oscillation_count: int = 4
+    # The three thresholds are set from `rthm study interlock` (rthm_mj/studies/interlock.py; README "Exit codes,
+    # safety stops"): free runs of LC1-LC5 x 7 compensators x 2 seeds x noise x1, x3 x the tower model's rig and a
+    # slow one (30 ms delay, 15 ms lag), 60 s each, and 4 tests built to diverge. The largest values on the 196
+    # runs that track (worst: poly2 on the slow rig at LC4) are 0.057 N sustained, 0.236 N RMS and 0.461 N
+    # oscillation: each threshold is about 1.25 x that, rounded up (0.25 / 0.4 N before: 4 false trips), the
+    # sustained one keeps its lab value (8.8 x). Then 0 false trips, and 42 of the 43 runaways are stopped within
+    # 0.67 s (model), before any hard limit (the 43rd, `none` at 200 ms, grows with a force error of 0.12 N).
 
 
 class SafetyMonitor:

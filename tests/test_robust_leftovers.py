@@ -309,7 +309,7 @@ def test_interlock_study_tells_a_tracking_run_from_a_diverging_one():
     from rthm_mj.hybrid import SafetyLimits
     from rthm_mj.studies.interlock import divergent_cases, grid_cases, run_study, summarise
 
-    cases = grid_cases((2,), ("none",), (1,), (1.0,), 12.0) + divergent_cases(12.0)[:1]
+    cases = grid_cases((2,), ("none",), (1,), (1.0,), 12.0, ("rig",)) + divergent_cases(12.0)[:1]
     rows = run_study(cases)
     ok, bad = rows
     assert ok["tracks"] and ok["trip_t_s"] is None
@@ -317,3 +317,46 @@ def test_interlock_study_tells_a_tracking_run_from_a_diverging_one():
     s = summarise(rows, SafetyLimits())
     assert s["false_trips"] == 0 and s["missed"] == 0
     assert all(m["false_trip_margin"] > 1 for m in s["margins"].values())
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["benchmark", "rths", "--duration", "1"],
+        ["study", "interlock", "--lc", "2", "--compensator", "none", "--seeds", "1", "--noise", "1"],
+        ["fit-actuator", "RECORD"],
+    ],
+)
+def test_more_outputs_are_checked_before_computing(tmp_path, monkeypatch, capsys, argv):
+    """Issue case 4 for the commands added since: a bad --out is refused (exit 2) before anything runs."""
+    import rthm_mj.scenarios.rths.study as rths
+    import rthm_mj.studies.interlock as il
+
+    for mod, name in ((rths, "run_one"), (il, "run_study")):
+        monkeypatch.setattr(mod, name, lambda *a, **k: pytest.fail("computed although --out was bad"))
+    record = tmp_path / "r.csv"
+    record.write_text("time,command,measured\n" + "".join(f"{k * 0.01},{k % 3},{k % 3}\n" for k in range(400)))
+    argv = [str(record) if a == "RECORD" else a for a in argv]
+    assert main([*argv, "--out", "/dev/full"]) == BAD_INPUT
+    err = capsys.readouterr().err
+    assert "--out" in err and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_interlock_defaults_against_the_full_calibration(tmp_path, capsys):
+    """The full `rthm study interlock` (284 free runs, ~7 min on 2 cores): the defaults never trip a run that
+    tracks (margin >= 1.25 on each threshold: their reason in hybrid.SafetyLimits), and stop every runaway
+    before or at its hard limit, except the slow aeroelastic growth of `none` at 200 ms, whose force error
+    (0.12 N) no force-tracking interlock can tell from a tracking run's (README)."""
+    out = tmp_path / "interlock.json"
+    assert main(["study", "interlock", "--workers", "2", "--out", str(out), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["false_trips"] == 0 and s["tracking_runs"] >= 190
+    assert all(m["false_trip_margin"] >= 1.25 for m in s["margins"].values())
+    rows = json.loads(out.read_text())["rows"]
+    missed = [
+        r["name"] for r in rows if r["kind"] == "runaway" and r["trip_t_s"] is None and r["hard_stop_t_s"] is None
+    ]
+    assert missed == ["LC2 none, 200 ms delay"]
+    assert s["runaway_detection_max_s"] < 1.0
+    assert s["min_lead_over_hard_stop_s"] > 0.1

@@ -39,18 +39,20 @@ def test_normal_tracking_never_trips():
 
 
 def test_an_oscillating_error_that_never_stays_off_track_is_caught():
-    # +-0.45 N, sign flipping every 5 exchanges: never 20 exchanges in a row beyond 0.5 N (the old interlock
-    # alone missed it), but 4 sign changes beyond 0.4 N within 1 s
-    errors = 0.45 * np.sign(np.sin(np.pi * (np.arange(1000) + 0.5) / 5))
+    # 0.7 N at 2.5 Hz (40 exchanges a period): beyond 0.5 N for only ~10 exchanges in a row each half period
+    # (the sustained interlock alone missed it), but its peaks beyond 0.6 N change sign every 20 exchanges: the
+    # 4th sign change comes at ~0.9 s, before the first full RMS window (1 s)
+    errors = 0.7 * np.sin(2 * np.pi * (np.arange(1000) + 0.5) / 40)
     k, reason = _feed(SafetyMonitor(SafetyLimits(), DT), errors)
-    assert reason is not None and "oscillating" in reason and k < 30
+    assert reason is not None and "oscillating" in reason and 80 <= k < 99
 
 
 def test_error_energy_over_the_window_is_caught():
-    # 0.3 N alternating every exchange: below the oscillation and tracking limits, RMS 0.3 N > 0.25 N over 1 s
-    errors = 0.3 * (-1.0) ** np.arange(1000)
+    # 0.35 N alternating every exchange: below the oscillation (0.6 N) and tracking (0.5 N) limits, RMS 0.35 N >
+    # 0.3 N over 1 s
+    errors = 0.35 * (-1.0) ** np.arange(1000)
     k, reason = _feed(SafetyMonitor(SafetyLimits(), DT), errors)
-    assert "RMS 0.300 N" in reason and "energy" in reason
+    assert "RMS 0.350 N" in reason and "energy" in reason
     assert k == 99  # the first full 1 s window (100 exchanges)
 
 

@@ -137,9 +137,12 @@ def toml_text(fit, source: str, dt_physics_s: float) -> tuple[str, list[str]]:
 def run(args) -> int:
     from pathlib import Path
 
+    from rthm_mj.atomic import check_output_file
     from rthm_mj.compensation.fitting import fit_actuator
     from rthm_mj.tower.params import TowerParams
 
+    check_output_file(args.out)  # before the fit (bad input)
+    check_output_file(args.figure, "--figure")
     t, c, m, x, offset, source = read_record(args)
     hold = args.hold or "zoh"
     fit = fit_actuator(t, c, m, x, order=args.order, hold=hold, command_offset_s=offset)

@@ -61,7 +61,26 @@ def register_interlock(sub) -> None:
         default=60.0,
         help="full-scale seconds per run (default 60)",
     )
+    p.add_argument(
+        "--rig",
+        type=lambda t: tuple(r.strip() for r in t.split(",") if r.strip()),
+        default=None,
+        help="comma-separated loading systems: rig (the tower model's), 'slow rig' (30 ms delay, 15 ms lag); "
+        "default both",
+    )
     p.add_argument("--no-divergent", action="store_true", help="leave out the cases built to diverge")
+    for flag, fld in (
+        ("--tracking-limit", "tracking_limit_N"),
+        ("--error-rms-limit", "error_rms_limit_N"),
+        ("--oscillation-limit", "oscillation_limit_N"),
+    ):
+        p.add_argument(
+            flag,
+            type=in_range_arg(flag, RANGES[fld]),
+            dest=fld,
+            metavar="N",
+            help=f"try this {fld} instead of the default",
+        )
     p.add_argument("--workers", type=int_in("--workers", 1, 64), default=1, help="processes (default 1)")
     p.add_argument("--out", metavar="FILE.json", help="write the rows and the summary here")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -77,6 +96,7 @@ def run_interlock(args) -> int:
     from rthm_mj.errors import ConfigError, computing
     from rthm_mj.studies.interlock import (
         COMPENSATORS,
+        RIGS,
         divergent_cases,
         format_summary,
         grid_cases,
@@ -86,18 +106,23 @@ def run_interlock(args) -> int:
     from rthm_mj.virtual_test import _limits, check_duration_for_metrics
 
     args.compensator = args.compensator or COMPENSATORS
+    args.rig = args.rig or tuple(RIGS)
+    if any(r not in RIGS for r in args.rig):
+        raise ConfigError(f"--rig: choose from {', '.join(RIGS)}, got {', '.join(args.rig)}")
+    limits = {f: getattr(args, f) for f in ("tracking_limit_N", "error_rms_limit_N", "oscillation_limit_N")}
+    limits = {k: v for k, v in limits.items() if v is not None}
     bad = [c for c in args.compensator if c not in KNOWN or c == "poly"]
     if bad or not args.compensator:
         raise ConfigError(f"--compensator: {', '.join(bad) or 'none given'}; choose from {', '.join(KNOWN)}")
     check_output_file(args.out)
-    cases = grid_cases(args.lc, args.compensator, args.seeds, args.noise, args.duration)
+    cases = grid_cases(args.lc, args.compensator, args.seeds, args.noise, args.duration, args.rig, limits)
     if not args.no_divergent:
-        cases += divergent_cases(args.duration)
+        cases += divergent_cases(args.duration, limits=limits)
     for c in cases:
         check_duration_for_metrics(c.cfg)
     with computing():
         rows = run_study(cases, workers=args.workers, progress=lambda m: print(m, file=sys.stderr))
-        summary = summarise(rows, _limits(TestConfig()))
+        summary = summarise(rows, _limits(TestConfig(**limits)))
         if args.out:
             write_json_atomic(args.out, {"summary": summary, "rows": rows})
     if args.json:

@@ -8,12 +8,14 @@ hard limits kept (actuator force clip, 1.5 x force limit on the load cell, strok
 run's (measured, desired) force sequence gives exactly where and why the configured monitor would have stopped
 the test (the replay is the monitor's own code, fed the same numbers).
 
-Ground truth, from the free run alone, independent of the interlocks: a test **does not track** (and should be
+Ground truth, from the free run alone, independent of the interlocks. A test **runs away** (and must be
 stopped) if it hit a hard limit, or its command reached the actuator's force limit (a desired force of a few N
-against a 10 N actuator: only a runaway loop gets there), or its force error over the run (after the start-up
-transient, ``metrics_skip_full_s``) has a larger RMS than the desired force's own variation (std): the loading
-system is then not applying the force the rotor asks for, whatever the cause (an unstable compensator, a delay
-beyond what the compensator can handle, a compensator that fails on the rig). Otherwise it **tracks**.
+against a 10 N actuator: only a runaway loop gets there), or its tower-top motion is more than twice the
+reference's (a loop that adds energy). It **tracks poorly** if its force error over the run (after the start-up
+transient, ``metrics_skip_full_s``) has an RMS above twice the desired force's own variation (std): the loading
+system is then not applying the force the rotor asks for (a delay beyond what the compensator handles, a
+compensator that fails on the rig); such a test is worth stopping but not dangerous. Otherwise it **tracks**
+(possibly poorly: poly3 at LC3 has an error RMS of 1.1-1.3 x the desired force's std).
 
 Statistics per interlock, each the smallest threshold that would *not* have tripped on the run (so a threshold
 above the largest value over the tracking runs never trips on them, and one below the value of a run that does
@@ -59,28 +61,46 @@ class Case:
     group: str = "grid"
 
 
+#: Loading systems of the grid: the tower model's own, and a slow one at the edge of what the stress benchmark
+#: draws (transport delay <= 40 ms, force lag <= 20 ms).
+RIGS = {"rig": {}, "slow rig": {"transport_delay_s": 0.03, "force_lag_s": 0.015}}
+
+
 def grid_cases(
-    lcs=(1, 2, 3, 4, 5), compensators=COMPENSATORS, seeds=(1, 2), noise_factors=(1.0, 3.0), duration_full_s=60.0
+    lcs=(1, 2, 3, 4, 5),
+    compensators=COMPENSATORS,
+    seeds=(1, 2),
+    noise_factors=(1.0, 3.0),
+    duration_full_s=60.0,
+    rigs=tuple(RIGS),
+    limits: dict | None = None,
 ) -> list[Case]:
     """The valid-configuration grid: load cases x compensators x seeds x sensor-noise factors (load-cell and
-    displacement noise times the factor)."""
+    displacement noise times the factor) x loading systems (``RIGS``); ``limits``: interlock thresholds (config
+    fields) instead of the defaults."""
     out = []
     for lc in lcs:
         for seed in seeds:
-            base = load_case(lc, duration_full_s=duration_full_s, seed=seed)
+            base = load_case(lc, duration_full_s=duration_full_s, seed=seed).replace(**(limits or {}))
             for k in noise_factors:
                 noisy = base.replace(force_noise_N=base.force_noise_N * k, disp_noise_m=base.disp_noise_m * k)
-                for comp in compensators:
-                    out.append(Case(f"LC{lc} {comp} seed {seed} noise x{k:g}", noisy.replace(compensator=comp)))
+                for rig in rigs:
+                    for comp in compensators:
+                        out.append(
+                            Case(
+                                f"LC{lc} {comp} seed {seed} noise x{k:g} {rig}",
+                                noisy.replace(compensator=comp, **RIGS[rig]),
+                            )
+                        )
     return out
 
 
-def divergent_cases(duration_full_s=60.0, seed=2) -> list[Case]:
+def divergent_cases(duration_full_s=60.0, seed=2, limits: dict | None = None) -> list[Case]:
     """Tests built to go wrong (LC2): the issue's ``[compensator] q = 100`` (``adaptive``, which completed with
     thrust J1 289 % before the windowed interlocks), ``none`` far beyond its critical delay (86 ms predicted by
     ``rthm stability``; 200 ms, the largest transport delay accepted: a slow aeroelastic growth with a small
     force error), poly3 at 40 ms, and the literal ``adaptive-paper`` (documented to diverge)."""
-    base = load_case(2, duration_full_s=duration_full_s, seed=seed)
+    base = load_case(2, duration_full_s=duration_full_s, seed=seed).replace(**(limits or {}))
     return [
         Case("LC2 adaptive q = 100", base.replace(compensator="adaptive", compensator_params={"q": 100}), "divergent"),
         Case("LC2 none, 200 ms delay", base.replace(compensator="none", transport_delay_s=0.2), "divergent"),
@@ -160,25 +180,26 @@ def _amplitude(x) -> float:
     return float(np.max(np.abs(x - np.median(x)))) if x.size else 0.0
 
 
-def ground_truth(test, cfg: TestConfig, reference=None) -> tuple[bool, str]:
-    """(tracks, why) of a free run (see the module docstring); with its ``reference``, a tower-top motion more
-    than twice the reference's (a loop that adds energy, e.g. a delay beyond the critical one) does not track
-    either, even while the force error stays small."""
+def ground_truth(test, cfg: TestConfig, reference=None) -> tuple[str, str]:
+    """(kind, why) of a free run (see the module docstring): kind ``tracks``, ``runaway`` (a hard limit, the
+    command at the actuator's limit, or, with its ``reference``, a tower-top motion more than twice the
+    reference's: a loop that adds energy, e.g. a delay beyond the critical one, even while the force error stays
+    small) or ``poor tracking`` (the error RMS above twice the desired force's std)."""
     if not test.completed:
-        return False, f"free run {test.status}"
+        return "runaway", f"free run {test.status}"
     cmd = np.abs(test["FCmd_[N]"])
     if cmd.size and float(cmd.max()) >= cfg.force_limit_N * (1 - 1e-9):
-        return False, f"command at the actuator force limit {cfg.force_limit_N:g} N"
+        return "runaway", f"command at the actuator force limit {cfg.force_limit_N:g} N"
     k0 = int(round(min(cfg.metrics_skip_full_s, 0.25 * cfg.duration_full_s) / dt_full(cfg)))
     err = test["FMeas_[N]"][k0:] - test["FDes_[N]"][k0:]
     rms, std = float(np.sqrt(np.mean(err**2))), float(np.std(test["FDes_[N]"][k0:]))
-    if rms > std:
-        return False, f"force error RMS {rms:.3f} N above the desired force's std {std:.3f} N"
     if reference is not None and reference.n:
         a, b = _amplitude(test["TTDspFA_[m]"][k0:]), _amplitude(reference["TTDspFA_[m]"][k0 : test.n])
         if a > 2.0 * b:
-            return False, f"tower-top motion {a:.3g} m above twice the reference's {b:.3g} m (full scale)"
-    return True, f"force error RMS {rms:.3f} N, desired force std {std:.3f} N"
+            return "runaway", f"tower-top motion {a:.3g} m above twice the reference's {b:.3g} m (full scale)"
+    if rms > 2.0 * std:
+        return "poor tracking", f"force error RMS {rms:.3f} N above twice the desired force's std {std:.3f} N"
+    return "tracks", f"force error RMS {rms:.3f} N, desired force std {std:.3f} N"
 
 
 def run_case(case: Case, store: ReferenceStore | None = None) -> dict:
@@ -195,13 +216,14 @@ def run_case(case: Case, store: ReferenceStore | None = None) -> dict:
     finite = np.isfinite(f_meas) & np.isfinite(f_des)
     n = int(np.argmin(finite)) if not finite.all() else test.n  # the monitor sees the finite prefix
     f_meas, f_des = f_meas[:n], f_des[:n]
-    tracks, why = ground_truth(test, case.cfg, res.reference)
+    kind, why = ground_truth(test, case.cfg, res.reference)
     trip = replay(f_meas, f_des, limits, dt)
     t = test["Time_[s]"]
     return {
         "name": case.name,
         "group": case.group,
-        "tracks": tracks,
+        "tracks": kind == "tracks",
+        "kind": kind,
         "why": why,
         "stats": statistics(f_meas, f_des, limits, dt),
         "trip_t_s": None if trip is None else float(t[trip[0]]),
@@ -276,6 +298,9 @@ def summarise(rows: list[dict], limits: SafetyLimits) -> dict:
             }
         )
     times = [d["trip_t_s"] for d in detect if d["trip_t_s"] is not None]
+    run_away = [r for r in failing if r["kind"] == "runaway"]
+    ra_times = [r["trip_t_s"] for r in run_away if r["trip_t_s"] is not None]
+    leads = [d["lead_over_hard_stop_s"] for d in detect if d["lead_over_hard_stop_s"] is not None]
     return {
         "runs": len(rows),
         "tracking_runs": len(tracking),
@@ -285,6 +310,11 @@ def summarise(rows: list[dict], limits: SafetyLimits) -> dict:
         "false_trip_runs": [f"{r['name']}: {r['trip_reason']}" for r in false_trips],
         "missed": len(missed),
         "missed_runs": [f"{r['name']}: {r['why']}" for r in missed],
+        "runaway_runs": len(run_away),
+        "runaway_stopped_by_interlock": len(ra_times),
+        "runaway_detection_max_s": float(np.max(ra_times)) if ra_times else None,
+        # of the runs whose free run hit a hard limit: how much sooner the interlocks stop them (smallest)
+        "min_lead_over_hard_stop_s": float(np.min(leads)) if leads else None,
         "detection_median_s": float(np.median(times)) if times else None,
         "detection_max_s": float(np.max(times)) if times else None,
         "detection": detect,
@@ -296,13 +326,23 @@ def summarise(rows: list[dict], limits: SafetyLimits) -> dict:
 def format_summary(s: dict) -> str:
     lines = [
         f"interlock calibration: {s['runs']} runs, {s['tracking_runs']} track, {s['failing_runs']} do not "
-        f"(free runs, interlocks off)",
+        f"({s['runaway_runs']} run away, the others track poorly; free runs, interlocks off)",
         f"false trips on tracking runs: {s['false_trips']} of {s['tracking_runs']}"
         + (f" ({100 * s['false_trip_rate']:.1f} %)" if s["false_trip_rate"] is not None else ""),
     ]
     lines += [f"  {x}" for x in s["false_trip_runs"]]
     lines.append(f"failing runs not stopped (by an interlock or a hard limit): {s['missed']}")
     lines += [f"  {x}" for x in s["missed_runs"]]
+    lines.append(
+        f"runaways (hard limit, command at the actuator limit, tower motion > 2 x the reference's): "
+        f"{s['runaway_runs']}, stopped by an interlock {s['runaway_stopped_by_interlock']}"
+        + (f", at the latest {s['runaway_detection_max_s']:.2f} s" if s["runaway_detection_max_s"] is not None else "")
+        + (
+            f"; before the free run's hard limit by at least {s['min_lead_over_hard_stop_s']:.2f} s"
+            if s["min_lead_over_hard_stop_s"] is not None
+            else ""
+        )
+    )
     if s["detection_median_s"] is not None:
         lines.append(
             f"detection time of failing runs (model s from the start): median {s['detection_median_s']:.2f}, "
