@@ -32,8 +32,9 @@ def register(sub) -> None:
     p.add_argument(
         "--workers",
         type=int_in("--workers", 1, 64),
-        default=1,
-        help="run the load cases in this many processes (default 1)",
+        default=None,
+        help="run the load cases in this many processes (default: the CPUs this process may use, at most one per "
+        "load case; the results do not depend on it)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
@@ -47,6 +48,16 @@ def write_load_case(lc: int, results: dict, out) -> None:
     for comp, res in results.items():
         write_run_figures(res, res.write(out / f"LC{lc}-{comp}"))
     write_comparison_figures(results, out / f"LC{lc}")
+
+
+def default_workers(asked: int | None, n_load_cases: int) -> int:
+    """The --workers given, else the CPUs this process may use (its affinity), at most one per load case."""
+    if asked is not None:
+        return asked
+    import os
+
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(cpus, n_load_cases))
 
 
 def run(args) -> int:
@@ -71,7 +82,7 @@ def run(args) -> int:
             args.lc,
             args.out,
             progress=lambda msg: print(msg, file=sys.stderr),
-            workers=args.workers,
+            workers=default_workers(args.workers, len(args.lc or TABLE5)),
             write=write_load_case,
         )
     rc = worst(code_for_status(s["status"]) for by_comp in rows.values() for s in by_comp.values())
