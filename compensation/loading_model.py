@@ -10,6 +10,13 @@ inverse then drives the actuator away from the desired force and the interlocks 
 
 1. ``dead_time``: the first sample of the pulse response of a least-squares FIR fitted to the record that reaches
    ``DEAD_TIME_FRACTION`` of the largest (the PRBS is white: the FIR's leading taps are the cross-correlation).
+   The rule is borderline where the pulse response straddles an exchange boundary: found by the robustness
+   study (LC2, 20 rigs), a rig with 8.5-9 ms transport delay and ~6 ms lag has a first tap of 3-9 % of the peak,
+   read as a one-exchange dead time; the fit at nk = 1 then cannot represent that tap, its output error on the
+   record is 3.5-16 % against 1.0-1.5 % at nk = 0, and preview-inverse's thrust J3 was 2.7-8.0 % instead of
+   ~0.6 % (the model, not the look-ahead: nk = 1 with a look-ahead of 3 did as badly as with 1). So the read dead
+   time and its two neighbours are all fitted and a neighbour is kept where its output error on the record is
+   clearly smaller (``DEAD_TIME_MARGIN``).
 2. ``fit_stable``: the Steiglitz-McBride output-error fit at that dead time; if it is unstable, the stable
    candidates (its unstable poles reflected into the unit circle with the numerator refitted; lower orders of
    the denominator; a long FIR, stable by construction) are compared by their output error on the record and
@@ -21,7 +28,7 @@ inverse then drives the actuator away from the desired force and the interlocks 
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 from scipy.linalg import solve_toeplitz
@@ -36,6 +43,13 @@ DEAD_TIME_TAPS = 64
 #: ~1e-4 N/N of noise at 2 mN on a +-0.2 N PRBS of 4095 samples; the leading tap of a fractional delay is >= 0.1
 #: of the peak on every rig of the stress benchmark that answers within its first sample)
 DEAD_TIME_FRACTION = 0.1
+#: a neighbour of the dead time read off the record (one exchange less or more) replaces it where its fit's output
+#: error is below this fraction of the read one's. Both fits have the same number of parameters, so the one that
+#: reproduces the record better is the better model; the margin keeps the read one where the two are equivalent
+#: (a leading tap that is truly zero: the design rig's two fits differ by < 2 %), while a real leading tap below
+#: the 10 % rule (3-9 % of the peak on the robustness study's rigs at 8.5-9 ms) costs the one-exchange-later fit
+#: 3-16x its output error
+DEAD_TIME_MARGIN = 0.9
 #: the FIR fallback's length: the tower mode (|z| = 0.998) rings over ~500 exchanges, a FIR shorter than that
 #: misses its decay; 512 parameters on a 4095-sample record leave 1/8 of the samples' noise in the fit
 FIR_FALLBACK_TAPS = 512
@@ -50,7 +64,9 @@ class FitInfo:
     """How the model was obtained: ``method`` "steiglitz-mcbride" (the fit as asked), "reflected" (its unstable
     poles reflected, numerator refitted), "steiglitz-mcbride na=N" (a lower denominator order) or "fir" (the
     FIR fallback); ``unstable_fit_max_pole`` the largest |pole| of the rejected fit (0 if none was rejected);
-    ``output_error`` the rms of (measured - model) over the rms of the measured record (both about the offset)."""
+    ``output_error`` the rms of (measured - model) over the rms of the measured record (both about the offset);
+    ``nk_read`` the dead time read off the record (None where nk was given; ``nk`` differs from it where a
+    neighbour fitted the record better)."""
 
     method: str
     nk: int
@@ -58,6 +74,7 @@ class FitInfo:
     na: int
     output_error: float
     unstable_fit_max_pole: float
+    nk_read: int | None = None  # the dead time ``dead_time`` read off the record (None: nk was given)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -109,10 +126,26 @@ def _reflect(a: np.ndarray) -> np.ndarray:
 
 
 def fit_stable(u, y, *, nb: int, na: int, nk: int | None = None) -> tuple[RationalModel, FitInfo]:
-    """A stable z^-nk B / A fitted to the record (``nk=None``: ``dead_time``), with what was done (``FitInfo``)."""
+    """A stable z^-nk B / A fitted to the record, with what was done (``FitInfo``). ``nk=None``: the dead time
+    ``dead_time`` reads and its two neighbours are each fitted, and a neighbour replaces the read one only where
+    its output error on the record is below ``DEAD_TIME_MARGIN`` times the read one's (see the module docstring)."""
     u = np.asarray(u, float)
     y = np.asarray(y, float)
-    k = dead_time(u, y) if nk is None else int(nk)
+    if nk is not None:
+        return _fit_stable_at(u, y, nb, na, int(nk))
+    read = dead_time(u, y)
+    chosen = _fit_stable_at(u, y, nb, na, read)
+    for k in (read - 1, read + 1):
+        if 0 <= k < DEAD_TIME_TAPS:
+            other = _fit_stable_at(u, y, nb, na, k)
+            if other[1].output_error < DEAD_TIME_MARGIN * chosen[1].output_error:
+                chosen = other
+    model, info = chosen
+    return model, replace(info, nk_read=read)
+
+
+def _fit_stable_at(u: np.ndarray, y: np.ndarray, nb: int, na: int, k: int) -> tuple[RationalModel, FitInfo]:
+    """``fit_stable`` at a given dead time ``k``."""
     model = fit_steiglitz_mcbride(u, y, nb=nb, na=na, nk=k)
     if model.stable:
         return model, FitInfo("steiglitz-mcbride", k, nb, na, output_error(model, u, y), 0.0)

@@ -93,7 +93,8 @@ class PreviewInverseCompensator(Compensator):
         Default 1e-6: it must stay far below |H|^2 / max |H|^2 at the antiresonance (0.36^2 / 2.7^2 = 0.018 on
         the rig), or the inverse misses the pair it is there to remove.
     nb, na, nk : orders of the fitted model z^-nk B / A (numerator, denominator, dead time in samples); nk
-        "auto" (the default) reads the dead time off the record (``loading_model.dead_time``). The fit is made
+        "auto" (the default) reads the dead time off the record (``loading_model.dead_time``; a neighbour is kept
+        where its fit reproduces the record clearly better, ``loading_model.fit_stable``). The fit is made
         stable if it is not (``loading_model.fit_stable``; ``fit_info`` says how).
     adapt_timing : follow the rig's timing error against the model online (``timing_adapt``: dead band 1.5 ms,
         at most 0.3 ms per second of test) and shift the inverse by it. Default true.
