@@ -135,14 +135,15 @@ class AdaptiveCompensator(Compensator):
     predictor : "ar" (default for ``adaptive``): AR model of order ``ar_order`` of the desired force's
         increments, fitted online by RLS with ``ar_forgetting`` after ``ar_warmup`` exchanges; "lagrange".
     past_output : "model" (default): command law (A4); "measured": the measured-feedback law (A2).
-    estimator : "iv" (the default with ``past_output="model"``): instrumental variables, online (recursive IV
+    estimator : "ls" (the default) or "iv": instrumental variables, online (recursive IV
         with the model law's targets as instruments for the measured forces, anchored at a least-squares
         recursion run beside it in the directions the instruments do not determine: ``compensation.instrumental``)
         and in the offline start (two-stage least squares on the identification record's command lags):
-        consistent under load-cell noise. "ls": the
-        recursive least squares (7)-(8) and the least-squares start (9)-(11), the estimator before issue 9,
-        biased under load-cell noise (errors in variables: the noisy measured force is a regressor); the default
-        with ``past_output="measured"``, whose commands feed back the measured force (no IV: refused). See
+        consistent under load-cell noise, but with a start-up transient on slow rigs (LC3, 30 ms / 15 ms rig: force
+        error 0.54 N RMS over the first second against 0.15 N with least squares; found by ``rthm study
+        interlock``), so it is opt-in. "ls": the recursive least squares (7)-(8) and the least-squares start
+        (9)-(11), biased under load-cell noise (errors in variables: the noisy measured force is a regressor); the
+        only one with ``past_output="measured"``, whose commands feed back the measured force (no IV: refused). See
         docs/compensators.md, "Errors in variables".
     iv_lags : command lags beyond the q - 1 of the regressors that the IV start projects the measured forces on
         (1..200, default 16).
@@ -169,7 +170,8 @@ class AdaptiveCompensator(Compensator):
     _check_stability_default = True
     _past_output_default = "model"
     _predictor_default = "ar"
-    _estimator_default = "iv"
+    # least squares: the IV's start-up transient on slow rigs trips the calibrated interlocks (see estimator)
+    _estimator_default = "ls"
 
     def __init__(
         self,

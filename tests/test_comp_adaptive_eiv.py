@@ -157,7 +157,9 @@ def test_prefilter_puts_the_misfit_where_the_desired_force_has_no_power():
         c = band_limited(2000, 5.0, 11)
         m = np.array([ls.step(v) for v in c])
         ls.reset()
-        comp = AdaptiveCompensator(DT, TAU, p=1, q=1, lead=2, forgetting=0.999, identification=(c, m), prefilter_hz=pf)
+        comp = AdaptiveCompensator(
+            DT, TAU, p=1, q=1, lead=2, forgetting=0.999, identification=(c, m), prefilter_hz=pf, estimator="iv"
+        )
         meas, est = MEAN, []
         for f in band_limited(4000, 0.3, 21):
             meas = ls.step(comp.command(f, meas))
@@ -176,7 +178,7 @@ def test_iv_tracks_a_delay_ramp_and_keeps_the_common_factor_cancelled():
     c = band_limited(3000, 5.0, 11)
     ident_ls = LoadingSystem(DT, 0.018)
     m = np.array([ident_ls.step(v) for v in c])
-    comp = AdaptiveCompensator(DT, 0.022, lead=2, forgetting=0.99, identification=(c, m))
+    comp = AdaptiveCompensator(DT, 0.022, lead=2, forgetting=0.99, identification=(c, m), estimator="iv")
     assert comp.estimator == "iv"
     desired = band_limited(4000, 2.0, 3)
     meas, delays, applied = desired[0], [], []
