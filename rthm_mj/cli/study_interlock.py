@@ -10,27 +10,18 @@ from rthm_mj.cli._common import in_range_arg, int_in, print_json
 from rthm_mj.config import RANGES
 
 
-def _ints(name: str, lo: int, hi: int):
-    def parse(text: str) -> tuple[int, ...]:
+def _list_of(kind, name: str, lo, hi):
+    """argparse type: comma-separated ``kind`` values (int or float), each in [lo, hi]."""
+    what = "integers" if kind is int else "numbers"
+    show = str if kind is int else (lambda v: f"{v:g}")
+
+    def parse(text: str) -> tuple:
         try:
-            vals = tuple(int(v) for v in text.split(",") if v.strip())
+            vals = tuple(kind(v) for v in text.split(",") if v.strip())
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be comma-separated integers, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"{name} must be comma-separated {what}, got {text!r}") from None
         if not vals or any(not lo <= v <= hi for v in vals):
-            raise argparse.ArgumentTypeError(f"{name} must be integers in [{lo}, {hi}], got {text!r}")
-        return vals
-
-    return parse
-
-
-def _floats(name: str, lo: float, hi: float):
-    def parse(text: str) -> tuple[float, ...]:
-        try:
-            vals = tuple(float(v) for v in text.split(",") if v.strip())
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be comma-separated numbers, got {text!r}") from None
-        if not vals or any(not lo <= v <= hi for v in vals):
-            raise argparse.ArgumentTypeError(f"{name} must be numbers in [{lo:g}, {hi:g}], got {text!r}")
+            raise argparse.ArgumentTypeError(f"{name} must be {what} in [{show(lo)}, {show(hi)}], got {text!r}")
         return vals
 
     return parse
@@ -44,16 +35,21 @@ def register_interlock(sub) -> None:
         "noise and of tests built to diverge; the configured safety monitor replayed over each; false-trip rate, "
         "detection times and the margin of each threshold (rthm_mj/studies/interlock.py).",
     )
-    p.add_argument("--lc", type=_ints("--lc", 1, 5), default=(1, 2, 3, 4, 5), help="load cases (default 1,2,3,4,5)")
+    p.add_argument(
+        "--lc", type=_list_of(int, "--lc", 1, 5), default=(1, 2, 3, 4, 5), help="load cases (default 1,2,3,4,5)"
+    )
     p.add_argument(
         "--compensator",
         type=lambda t: tuple(c.strip() for c in t.split(",") if c.strip()),
         default=None,
         help="comma-separated compensators (default: every one but poly, which repeats poly2 / poly3)",
     )
-    p.add_argument("--seeds", type=_ints("--seeds", 0, 2**31 - 1), default=(1, 2), help="seeds (default 1,2)")
+    p.add_argument("--seeds", type=_list_of(int, "--seeds", 0, 2**31 - 1), default=(1, 2), help="seeds (default 1,2)")
     p.add_argument(
-        "--noise", type=_floats("--noise", 0.0, 100.0), default=(1.0, 3.0), help="sensor-noise factors (default 1,3)"
+        "--noise",
+        type=_list_of(float, "--noise", 0.0, 100.0),
+        default=(1.0, 3.0),
+        help="sensor-noise factors (default 1,3)",
     )
     p.add_argument(
         "--duration",
