@@ -47,7 +47,14 @@ def offline_start(Phi, Y, *, cond_max: float = 1e12):
         G = G + (lam_max / cond_max) * np.eye(n)
     P0 = np.linalg.inv(G)
     P0 = 0.5 * (P0 + P0.T)
-    theta0 = P0 @ (Phi.T @ Y)
+    # theta0 from the rows themselves (orthogonal factorisation), not from (Phi^T Phi)^-1 Phi^T Y: the normal
+    # equations square the condition number (~1e8-1e10 for a low-passed record about a preload), which left
+    # ~1e-5 of round-off in the fit's DC gain on some CPUs; the regularised fit is the least squares of the
+    # rows stacked on sqrt(delta) I (the same minimiser as (G + delta I)^-1 Phi^T Y)
+    if regularised:
+        Phi = np.vstack((Phi, math.sqrt(lam_max / cond_max) * np.eye(n)))
+        Y = np.concatenate((Y, np.zeros(n)))
+    theta0 = np.linalg.lstsq(Phi, Y, rcond=None)[0]
     return theta0, P0, {"cond": float(cond), "regularised": float(regularised), "rows": float(L)}
 
 
