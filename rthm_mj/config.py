@@ -22,6 +22,9 @@ from rthm_mj.validate import Range
 
 TOWER_VARIANTS = ("design", "as-built")
 RATE_SENSORS = ("derived", "ideal")
+#: how the reference run steps its tower: MuJoCo's exchange linearised about the preload ("linear", exact to
+#: second order in the tower's rotations: rthm_mj.linear_reference) or MuJoCo's step itself ("mujoco")
+REFERENCE_SOLVERS = ("linear", "mujoco")
 
 #: The allowed interval of every numeric field (units in the names). ``TestConfig`` checks them; the CLI's flags
 #: that set a field take their range from here (``rthm_mj.cli._common.in_range_arg``).
@@ -120,6 +123,7 @@ class TestConfig:
     # tower variants: the test's physical tower and the reference's
     tower: str = "design"
     reference_tower: str = "design"
+    reference_solver: str = "linear"
     segments: int = 10
     dt_exchange_s: float = 0.01
     # identification before the test (starts the adaptive compensator, eqs. 9-11), model-scale seconds
@@ -172,6 +176,10 @@ class TestConfig:
             raise ConfigError(f"segments must be an integer in [2, 60], got {self.segments!r}")
         if self.rate_sensors not in RATE_SENSORS:
             raise ConfigError(f"rate_sensors must be one of {', '.join(RATE_SENSORS)}, got {self.rate_sensors!r}")
+        if self.reference_solver not in REFERENCE_SOLVERS:
+            raise ConfigError(
+                f"reference_solver must be one of {', '.join(REFERENCE_SOLVERS)}, got {self.reference_solver!r}"
+            )
         if isinstance(self.prbs_order, bool) or not isinstance(self.prbs_order, int) or not 7 <= self.prbs_order <= 13:
             raise ConfigError(f"prbs_order must be an integer in [7, 13], got {self.prbs_order!r}")
         object.__setattr__(self, "segments", int(self.segments))

@@ -28,6 +28,7 @@ from rthm_mj.errors import ConfigError, Interrupted, RthmError, RunFailedError
 from rthm_mj.fatigue import fatigue_metrics
 from rthm_mj.hybrid import SafetyLimits, run_loop
 from rthm_mj.identify import Identification, identify_loading_system
+from rthm_mj.linear_reference import LinearReferenceTower
 from rthm_mj.metrics import sync_metrics
 from rthm_mj.objects import SYNC_QUANTITIES
 from rthm_mj.physical import PhysicalSubstructure
@@ -266,6 +267,8 @@ def run_reference(cfg: TestConfig, wind=None, *, sink=None) -> RunRecord:
     tower = make_tower(cfg, cfg.reference_tower, with_loading=False)
     phys = make_physical(cfg, tower, noisy=False)
     phys.reset(preload_N=f0)
+    if cfg.reference_solver == "linear":
+        phys = LinearReferenceTower(phys)
     meta = {
         "run": "reference",
         "load_case": cfg.name,
