@@ -28,12 +28,15 @@ def available() -> bool:
     return numba is not None
 
 
-def njit(fn):
+def njit(fn=None, *, fastmath: bool = False):
     """``fn`` compiled (nopython, no GIL, cached on disk where a cache directory is writable); ``fn`` itself
-    without numba."""
+    without numba. ``fastmath``: let the compiler reassociate sums (vectorised reductions; results then differ
+    from the numpy path by round-off, which the kernel's test bounds). ``@njit`` or ``@njit(fastmath=True)``."""
+    if fn is None:
+        return lambda f: njit(f, fastmath=fastmath)
     if numba is None:
         return fn
     try:
-        return numba.njit(cache=True, nogil=True)(fn)
+        return numba.njit(cache=True, nogil=True, fastmath=fastmath)(fn)
     except RuntimeError:  # "cannot cache function ...: no locator available": no writable cache directory
-        return numba.njit(cache=False, nogil=True)(fn)
+        return numba.njit(cache=False, nogil=True, fastmath=fastmath)(fn)

@@ -222,9 +222,12 @@ def _metrics_json(env_numba: str, duration: str) -> dict:
 @needs_numba
 @pytest.mark.parametrize("duration", ["40.0", pytest.param("380.0", marks=pytest.mark.slow)])
 def test_a_whole_test_gives_the_same_metrics_on_both_kernels(duration):
-    """A closed-loop LC2 test and its reference, compiled kernels vs numpy: J1-J3 and delays within 1e-9
-    relative (measured on LC1-LC5 x {adaptive, none}, 380 s: <= 5e-10; the per-step differences of ~1e-16
-    are carried by the drivetrain and the controller but not amplified). The sync delays are the exception: a
+    """A closed-loop LC2 test and its reference, compiled kernels vs numpy: J1-J3 within 1e-7 relative. The
+    rotor's kernels differ from numpy by ~1e-16 per step (<= 5e-10 relative on the J of LC1-LC5 x {adaptive,
+    none}, 380 s); the wind's Veers products (``aero.wind.veers_kernels``) are summed in another order, 2.4e-14 of
+    the field's std, which the closed loop with the default compensator carries to 3.5e-9 (40 s) and 2.1e-8 /
+    1.2e-8 (LC2 / LC3, 380 s; measured) relative on the J: 1e-7 keeps a 5x margin and is still 1e-10
+    percentage points, while a wrong kernel moves them by orders more. The sync delays are the exception: a
     sub-sample peak position of a cross-correlation, ill-conditioned where the delay is near zero (LC2 thrust:
     -0.016 ms, 2.6e-9 relative between the kernels, measured); they are held to 1e-6 ms absolute, a nanosecond
     of model time, six orders below the 0.01 s exchange."""
@@ -234,4 +237,4 @@ def test_a_whole_test_gives_the_same_metrics_on_both_kernels(duration):
             if k.endswith("delay_ms"):
                 assert b[obj][k] == pytest.approx(v, abs=1e-6), (obj, k)
             else:
-                assert b[obj][k] == pytest.approx(v, rel=1e-9, abs=1e-12), (obj, k)
+                assert b[obj][k] == pytest.approx(v, rel=1e-7, abs=1e-12), (obj, k)

@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from rthm_mj.aero.compiled import available
+from rthm_mj.aero.wind import veers_kernels
 from rthm_mj.aero.wind.coherence import (
     FIRST_ORDER_TOL,
     IDENTITY_TOL,
@@ -70,3 +72,29 @@ def test_phasor_cross_spectrum_reproduces_coherence_in_all_regimes():
     np.testing.assert_allclose(got[2], target[2], atol=1e-12)
     # The first point's row is exact in every regime: its amplitude is deterministic.
     np.testing.assert_allclose(lower[:, 0, :], np.eye(npts)[0][None].repeat(3, 0), atol=1e-15)
+
+
+@pytest.mark.skipif(not available(), reason="numba switched off (RTHM_MJ_NUMBA=0): the numpy path runs alone")
+def test_compiled_products_equal_the_numpy_path(monkeypatch):
+    # The compiled kernels (veers_kernels) against the numpy path they replace, in both coherence regimes, on a
+    # 13 x 13 grid (the built-in load cases'): the same products summed in another order, so equal to round-off
+    # (1e-13 on unit-modulus phasors summed over 169 points: ~P eps)
+    dist, key = _grid(13, 12.08)
+    freqs = np.linspace(0.003, 2.5, 60)  # exact, first-order and identity bands at 11.4 m/s
+    phases = np.random.default_rng(3).uniform(0.0, 2.0 * np.pi, (freqs.size, 169))
+    fast = correlated_unit_phasors(freqs, dist, key, phases, 11.4, LC)
+    monkeypatch.setattr(veers_kernels, "_cholesky_times_c", None)
+    monkeypatch.setattr(veers_kernels, "_first_order_c", None)
+    ref = correlated_unit_phasors(freqs, dist, key, phases, 11.4, LC)
+    coh_max = iec_coherence(freqs, 12.08, 11.4, LC)
+    assert np.any(coh_max >= FIRST_ORDER_TOL) and np.any((coh_max < FIRST_ORDER_TOL) & (coh_max >= IDENTITY_TOL))
+    np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-13)
+    assert not np.array_equal(fast, np.exp(1j * phases))  # the coherence was applied
+
+
+@pytest.mark.skipif(not available(), reason="numba switched off (RTHM_MJ_NUMBA=0)")
+def test_compiled_factor_refuses_a_matrix_that_is_not_positive_definite():
+    coh = np.array([[1.0, 2.0]])  # C = [[1, 2], [2, 1]]: eigenvalues 3 and -1
+    key = np.array([[0, 1], [1, 0]])
+    fast, bad = veers_kernels.cholesky_times(coh, key, np.ones((1, 2), complex))
+    assert bad == 0

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import veers_kernels
+
 #: IEC coherence decrement a (Ed.3, Annex B).
 IEC_COH_DECREMENT = 12.0
 #: IEC coherence offset coefficient b in (b r / L_c) (Ed.3, Annex B).
@@ -26,6 +28,10 @@ IDENTITY_TOL = 1e-12
 #: Off-diagonal coherence eps below which the first-order factor L = I + strict_lower(C - I) is used:
 #: L L^T = C + F F^T with |F F^T| <= P eps^2 (<= 1.7e-6 for 169 points), and the hub row stays exact.
 FIRST_ORDER_TOL = 1e-4
+NOT_POSITIVE_DEFINITE = (
+    "the IEC coherence matrix is not numerically positive definite for this grid (points too close together); "
+    "use a coarser grid"
+)
 
 
 def iec_coherence(f_hz, r_m, mean_mps: float, coherence_scale_m: float):
@@ -51,10 +57,7 @@ def batched_cholesky(mats: np.ndarray) -> np.ndarray:
     for j in range(npts):
         s = a[j:, j] - np.einsum("ipk,pk->ik", lower[j:, :j], lower[j, :j]) if j else a[j:, j].copy()
         if not np.all(s[0] > 0.0):
-            raise ValueError(
-                "the IEC coherence matrix is not numerically positive definite for this grid "
-                "(points too close together); use a coarser grid"
-            )
+            raise ValueError(NOT_POSITIVE_DEFINITE)
         d = np.sqrt(s[0])
         lower[j:, j] = s / d
     return np.moveaxis(lower, -1, 0)
@@ -95,6 +98,15 @@ def correlated_unit_phasors(
         for start in range(0, active.size, chunk):
             idx = active[start : start + chunk]
             coh_u = iec_coherence(freqs_hz[idx, None], dist_unique_m[None, :], mean_mps, coherence_scale_m)
+            # compiled (veers_kernels): straight from the table of distinct distances, no (k, P, P) stack
+            fast = (veers_kernels.cholesky_times if exact else veers_kernels.first_order)(coh_u, dist_index, out[idx])
+            if fast is not None:
+                if exact:
+                    fast, bad = fast
+                    if bad >= 0:
+                        raise ValueError(NOT_POSITIVE_DEFINITE)
+                out[idx] = fast
+                continue
             mats = coh_u[:, dist_index]  # (k, P, P)
             # Real matmuls on (cos, sin): L is real, and a complex matmul would first copy L to complex.
             reim = np.stack((out[idx].real, out[idx].imag), axis=-1)
