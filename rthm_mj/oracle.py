@@ -68,29 +68,37 @@ def exact_inverse(h: np.ndarray, lead: int = ORACLE_LEAD, taps: int = ORACLE_TAP
 
 
 class _Oracle:
-    """The oracle's command law (see the module docstring); ``future``: the previous pass's desired force."""
+    """The oracle's command law (see the module docstring); ``future``: the previous pass's desired force.
+
+    The desired-force history is a doubled ring (each sample written at p and p + m): the m latest samples are
+    always one contiguous slice, oldest first, so an exchange costs one dot product and no copy of the history."""
 
     estimates: dict[str, float] = {}
 
     def __init__(self, g: np.ndarray, lead: int, future: np.ndarray):
         self._g_rev = np.asarray(g, dtype=float)[::-1].copy()
         self._lead = int(lead)
+        m = self._g_rev.size - self._lead
+        self._g_past, self._g_ahead = self._g_rev[:m], self._g_rev[m:]
         self._future = np.asarray(future, dtype=float)
-        self._hist = None
+        last = self._future.size - 1
+        # the future samples each step reads: j + 1 .. j + lead, held at the record's last one
+        self._ahead_at = np.minimum(np.arange(last + 1)[:, None] + np.arange(1, self._lead + 1), last)
+        self._ring = None
+        self._pos = 0
         self._i = 0
 
     def command(self, desired_next: float, measured: float) -> float:
-        n, D, i = self._g_rev.size, self._lead, self._i
-        if self._hist is None:
-            self._hist = np.full(n - D, desired_next)  # at rest before the start
-        fut = self._future
-        j = min(i, fut.size - 1)
-        ahead = [desired_next + fut[min(j + k, fut.size - 1)] - fut[j] for k in range(1, D + 1)]
-        hist = self._hist
-        hist[:-1] = hist[1:]  # a copy of n floats per exchange: the oracle is a bound, it is not timed
-        hist[-1] = desired_next
+        m, fut = self._g_past.size, self._future
+        if self._ring is None:
+            self._ring = np.full(2 * m, desired_next)  # at rest before the start
+        j = min(self._i, fut.size - 1)
+        ahead = desired_next + fut[self._ahead_at[j]] - fut[j]
+        p = self._pos = (self._pos + 1) % m
+        ring = self._ring
+        ring[p] = ring[p + m] = desired_next
         self._i += 1
-        return float(self._g_rev[: n - D] @ hist + self._g_rev[n - D :] @ ahead)
+        return float(self._g_past @ ring[p + 1 : p + 1 + m] + self._g_ahead @ ahead)
 
 
 def run_oracle(cfg: TestConfig, wind, desired, *, passes: int = 2, h: np.ndarray | None = None) -> tuple:
@@ -184,9 +192,14 @@ def _marks_hz(result: HybridTestResult) -> dict:
 def attach_diagnostics(result: HybridTestResult, cfg: TestConfig, *, oracle: bool = True, passes: int = 2) -> None:
     """Add "tracking", "error_split", "transfer" and (``oracle``) "oracle" to ``result.metrics``."""
     result.metrics.update(tracking_diagnostics(result, cfg))
-    if not oracle:
-        return
-    wind = result.parts.get("wind")
+    if oracle:
+        attach_oracle(result, cfg, passes=passes)
+
+
+def attach_oracle(result: HybridTestResult, cfg: TestConfig, *, passes: int = 2, wind=None) -> None:
+    """Add "oracle" to ``result.metrics`` and its record to ``result.parts`` (``wind``: the test's, where the
+    result no longer holds it)."""
+    wind = result.parts.get("wind") if wind is None else wind
     rec, change = run_oracle(cfg, wind, result.test["FDes_[N]"], passes=passes)
     om = compute_metrics(rec, result.reference, cfg)
     om["status"] = rec.status

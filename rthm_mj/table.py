@@ -1,77 +1,161 @@
 """The paper's Tables 6-7: LC1-LC5 x {no compensation, adaptive}, J1-J3 of thrust and tower-top displacement, with
 the rows of ``preview-inverse`` (the default compensator) and the oracle bound of the same runs (``rthm_mj.oracle``).
 
-One task per load case: its wind and reference are computed once and shared by its compensators
-(``shared_reference``); with ``workers > 1`` the load cases run in parallel processes (spawn, as the sweep).
+Each load case is a few tasks (``rthm_mj.task_graph``): one ``prepare`` (its wind, its reference and the test
+rig's identification with the PRBS record, computed once and shared by its compensators, as
+``shared_reference.ReferenceStore`` shares them), one test per compensator, the oracle after the preview-inverse
+test (it starts from that test's desired force) and, with ``write``, the writing of its runs. With
+``workers > 1`` the tasks of all load cases run on that many processes, longest remaining chain first, so every
+worker is busy to the end; the wind field reaches the tests through a memory-mapped file
+(``task_graph.Stash``). Every number is the same as when the tasks run one after another in one process.
 """
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 
 from rthm_mj.compensation.registry import NEEDS_BROADBAND
 from rthm_mj.errors import ConfigError
 from rthm_mj.loadcases import TABLE5, load_case
 from rthm_mj.objects import SYNC_QUANTITIES
-from rthm_mj.oracle import attach_diagnostics
+from rthm_mj.oracle import attach_oracle, tracking_diagnostics
 from rthm_mj.paper_values import PAPER_TABLES_6_7
-from rthm_mj.shared_reference import ReferenceStore
+from rthm_mj.shared_reference import narrowband
+from rthm_mj.task_graph import Stash, Task, run_graph
+from rthm_mj.virtual_test import identify_test_rig, make_wind, run_reference, run_test
 
 OBJECTS = tuple((q.key, q.label) for q in SYNC_QUANTITIES)
 STRATEGIES = (("none", "Test"), ("adaptive", "Test-Adaptive"), ("preview-inverse", "Test-PrevInv"))
 ORACLE = ("oracle", "Oracle bound")
+ORACLE_OF = "preview-inverse"  # the test whose rig, wind, seed, noise and desired force the oracle takes
+
+#: Estimated CPU seconds of each task (LC2, 380 s; the order of the tasks on the workers only reads their ratios).
+COST_S = {"prepare": 2.3, "none": 1.25, "adaptive": 1.9, "preview-inverse": 2.2, "oracle": 3.0, "write": 1.5}
+
+
+def _config(lc: int, duration, compensator: str):
+    base = load_case(lc) if duration is None else load_case(lc, duration_full_s=duration)
+    return base.replace(compensator=compensator)
+
+
+def _prepare(lc: int, duration, stash: Stash) -> tuple:
+    """The load case's wind (into ``stash``), reference record and identification (with the PRBS record)."""
+    cfg = _config(lc, duration, STRATEGIES[0][0])
+    wind = make_wind(cfg)
+    reference = run_reference(cfg, wind)
+    ident = identify_test_rig(cfg, wind, broadband=True)
+    stash.put(f"wind-LC{lc}", wind)
+    return reference, ident
+
+
+def _test(lc: int, duration, comp: str, stash: Stash, prepared: tuple):
+    """One compensator's test on the shared wind, reference and identification (the PRBS record only for a
+    compensator that takes it, as ``ReferenceStore.identification``); the result without its wind."""
+    reference, ident = prepared
+    cfg = _config(lc, duration, comp)
+    res = run_test(
+        cfg,
+        reference=reference,
+        wind=stash.get(f"wind-LC{lc}"),
+        identification=ident if comp in NEEDS_BROADBAND else narrowband(ident),
+    )
+    if comp == ORACLE_OF:  # the diagnostics that read the compensator, where it is
+        res.metrics.update(tracking_diagnostics(res, cfg))
+    res.parts.pop("wind", None)
+    return res
+
+
+def _oracle(lc: int, duration, stash: Stash, result):
+    """``result`` (the preview-inverse test) with its oracle bound attached."""
+    attach_oracle(result, _config(lc, duration, ORACLE_OF), wind=stash.get(f"wind-LC{lc}"))
+    return result
+
+
+def _write(lc: int, out: str, write, *results) -> None:
+    write(lc, dict(zip((c for c, _ in STRATEGIES), results, strict=True)), Path(out))
+
+
+def _tasks(lc: int, duration, stash: Stash, out, write) -> list[Task]:
+    tasks = [Task(("prepare", lc), _prepare, (lc, duration, stash), cost=COST_S["prepare"])]
+    for comp, _ in STRATEGIES:
+        cost = COST_S.get(comp, COST_S["none"])
+        tasks.append(Task(("test", lc, comp), _test, (lc, duration, comp, stash), (("prepare", lc),), cost))
+    tasks.append(Task(("oracle", lc), _oracle, (lc, duration, stash), (("test", lc, ORACLE_OF),), COST_S["oracle"]))
+    if write is not None and out is not None:
+        deps = tuple(("oracle", lc) if c == ORACLE_OF else ("test", lc, c) for c, _ in STRATEGIES)
+        tasks.append(Task(("write", lc), _write, (lc, str(out), write), deps, COST_S["write"]))
+    return tasks
+
+
+class _Rows:
+    """The table's rows and progress messages, from the tasks' results as they come."""
+
+    def __init__(self, progress=None):
+        self.rows: dict = {}
+        self.msgs: list[str] = []
+        self.progress = progress
+        self.references = 0
+
+    def __call__(self, key, value) -> None:
+        kind, lc = key[:2]
+        if kind == "prepare":
+            self.references += 1
+        if kind not in ("test", "oracle") or key[2:] == (ORACLE_OF,):  # that row waits for its oracle
+            return
+        by_comp = self.rows.setdefault(lc, {})
+        comp = ORACLE_OF if kind == "oracle" else key[2]
+        if kind == "oracle":
+            by_comp["oracle"] = {**value.metrics["oracle"], "status": value.metrics["oracle"]["status"]}
+        by_comp[comp] = value.summary()
+        msg = f"LC{lc} {comp}: done in {value.wall_s:.1f} s"
+        self.msgs.append(msg)
+        if self.progress:
+            self.progress(msg)
+
+    def of(self, lc: int) -> dict:
+        """One load case's rows in the table's order (the oracle's before the preview-inverse row)."""
+        by_comp = self.rows[lc]
+        keys = [c for c, _ in STRATEGIES]
+        keys.insert(keys.index(ORACLE_OF), "oracle")
+        return {k: by_comp[k] for k in keys}
 
 
 def table_load_case(task: dict) -> tuple[int, dict, list[str], int]:
-    """One load case: (lc, {compensator: summary}, progress messages, references simulated). With
-    ``task['write']`` (a top-level callable ``write(lc, {compensator: result}, out_dir)``, e.g. the CLI's files
-    and figures) the load case's runs are written under ``task['out']``."""
-    lc, duration = task["lc"], task["duration"]
-    base = load_case(lc) if duration is None else load_case(lc, duration_full_s=duration)
-    # one wind, reference and identification (with the PRBS record preview-inverse takes) for all compensators
-    store = ReferenceStore(max_items=1, broadband=any(c in NEEDS_BROADBAND for c, _ in STRATEGIES))
-    rows, msgs, results = {}, [], {}
-    for comp, _ in STRATEGIES:
-        cfg = base.replace(compensator=comp)
-        res = results[comp] = store.run_test(cfg)
-        if comp == "preview-inverse":  # the oracle bound of the same rig, wind, seed and noise
-            attach_diagnostics(res, cfg)
-            rows["oracle"] = {**res.metrics["oracle"], "status": res.metrics["oracle"]["status"]}
-        rows[comp] = res.summary()
-        msgs.append(f"LC{lc} {comp}: done in {res.wall_s:.1f} s")
-    if task.get("write") is not None:
-        task["write"](lc, results, Path(task["out"]))
-    return lc, rows, msgs, store.computed
+    """One load case in this process: (lc, {compensator: summary}, progress messages, references simulated).
+    With ``task['write']`` (a top-level callable ``write(lc, {compensator: result}, out_dir)``, e.g. the CLI's
+    files and figures) the load case's runs are written under ``task['out']``."""
+    lc = task["lc"]
+    rows = _Rows(task.get("progress"))
+    stash = Stash(shared=False)
+    try:
+        run_graph(_tasks(lc, task["duration"], stash, task.get("out"), task.get("write")), 1, rows)
+    finally:
+        stash.close()
+    return lc, rows.of(lc), rows.msgs, rows.references
 
 
 def compute_table(duration=None, lcs=None, out=None, progress=None, workers: int = 1, write=None) -> dict:
     """{lc: {compensator: summary}} for the requested load cases (one shared reference per load case).
 
-    ``workers``: load cases run in that many processes; ``write(lc, results, out)``: see ``table_load_case``."""
+    ``workers``: the tasks of all load cases run on that many processes (1: each load case in turn, here);
+    ``write(lc, results, out)``: see ``table_load_case``."""
     if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 64:
         raise ConfigError(f"workers must be an integer in [1, 64], got {workers!r}")
     out = None if out is None else str(out)
-    tasks = [
-        {"lc": lc, "duration": duration, "out": out, "write": write if out else None} for lc in lcs or sorted(TABLE5)
-    ]
-    rows = {}
-    if workers == 1 or len(tasks) == 1:
-        results = map(table_load_case, tasks)
-    else:
-        ex = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=get_context("spawn"))
-        results = ex.map(table_load_case, tasks)
+    lcs = list(lcs or sorted(TABLE5))
+    if workers == 1:
+        done = {}
+        for lc in lcs:
+            task = {"lc": lc, "duration": duration, "out": out, "write": write, "progress": progress}
+            done[lc] = table_load_case(task)[1]
+        return done
+    rows = _Rows(progress)
+    stash = Stash(shared=True)
     try:
-        for lc, by_comp, msgs, _ in results:
-            rows[lc] = by_comp
-            for m in msgs:
-                if progress:
-                    progress(m)
+        run_graph([t for lc in lcs for t in _tasks(lc, duration, stash, out, write)], workers, rows)
     finally:
-        if workers > 1 and len(tasks) > 1:
-            ex.shutdown(cancel_futures=True)
-    return {lc: rows[lc] for lc in (t["lc"] for t in tasks)}
+        stash.close()
+    return {lc: rows.of(lc) for lc in lcs}
 
 
 def format_table(rows: dict) -> str:

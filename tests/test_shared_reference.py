@@ -12,6 +12,7 @@ import pytest
 from rthm_mj.config import TestConfig
 from rthm_mj.errors import ConfigError
 from rthm_mj.loadcases import load_case
+from rthm_mj.oracle import attach_diagnostics
 from rthm_mj.shared_reference import (
     COMPENSATOR_FIELDS,
     TEST_ONLY_FIELDS,
@@ -62,13 +63,31 @@ def test_shared_reference_gives_the_results_of_separate_runs(broadband):
         assert set(change) <= key_fields and identification_key(base.replace(**change)) != identification_key(base)
 
 
+def _numbers(x):
+    """A summary's numbers (not its compute times), arrays as lists: what must be bit for bit."""
+    if isinstance(x, dict):
+        return {k: _numbers(v) for k, v in x.items() if k not in ("wall_s", "timing")}
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    return x
+
+
 def test_table_shares_one_reference_per_load_case_and_workers_agree():
-    lc, rows, _, computed = table_load_case({"lc": 3, "duration": DUR, "out": None})
-    assert lc == 3 and computed == 1 and set(rows) == {"none", "adaptive", "preview-inverse", "oracle"}
+    """One reference per load case; every number of the table, serial or on 2 workers (its tasks spread over
+    them), is that of each compensator's test run alone (own wind, reference, identification; the oracle of the
+    preview-inverse run attached as ``rthm run`` does)."""
+    lc, rows, msgs, computed = table_load_case({"lc": 3, "duration": DUR, "out": None})
+    assert lc == 3 and computed == 1 and list(rows) == ["none", "adaptive", "oracle", "preview-inverse"]
+    assert sorted(msgs) == sorted(f"LC3 {c}: done in {rows[c]['wall_s']:.1f} s" for c in rows if c != "oracle")
     parallel = compute_table(DUR, [1, 3], workers=2)
-    assert list(parallel) == [1, 3]
-    for comp in ("none", "adaptive", "preview-inverse"):  # the same deterministic computation in a worker
-        assert parallel[3][comp]["rot_thrust"] == rows[comp]["rot_thrust"]
+    assert list(parallel) == [1, 3] and _numbers(parallel[3]) == _numbers(rows)
+    for comp in ("none", "adaptive", "preview-inverse"):
+        cfg = load_case(1, duration_full_s=DUR).replace(compensator=comp)
+        alone = run_test(cfg)
+        if comp == "preview-inverse":
+            attach_diagnostics(alone, cfg)
+            assert _numbers(parallel[1]["oracle"]) == _numbers(alone.metrics["oracle"] | {"status": "completed"})
+        assert _numbers(parallel[1][comp]) == _numbers(alone.summary()), comp
 
 
 def test_bad_arguments():

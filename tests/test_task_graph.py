@@ -1,0 +1,81 @@
+"""The task graph behind `rthm table` (issue 12): dependencies reach their users, serial and worker runs give the
+same results, the longest remaining chain goes first, a failing task's exception comes back, and the stash hands
+large arrays to worker processes read-only and removes its files."""
+
+from __future__ import annotations
+
+import operator
+import os
+
+import numpy as np
+import pytest
+
+from rthm_mj.task_graph import Stash, Task, _priorities, run_graph
+
+
+def _graph():
+    return [
+        Task("a", operator.add, (1, 2), cost=2.0),
+        Task("b", operator.mul, (10,), ("a",), cost=1.0),
+        Task("c", operator.sub, (), ("b", "a"), cost=3.0),
+        Task("d", operator.neg, (7,), cost=0.5),
+    ]
+
+
+def test_serial_and_workers_give_the_same_results_and_report_each_task():
+    seen = []
+    serial = run_graph(_graph(), 1, lambda k, v: seen.append((k, v)))
+    assert serial == {"a": 3, "b": 30, "c": 27, "d": -7}
+    assert seen == list(serial.items())  # serially: in the order given
+    seen.clear()
+    assert run_graph(_graph(), 2, lambda k, v: seen.append((k, v))) == serial
+    assert sorted(seen) == sorted(serial.items())
+
+
+def test_the_longest_remaining_chain_goes_first():
+    assert _priorities(_graph()) == {"a": 6.0, "b": 4.0, "c": 3.0, "d": 0.5}
+
+
+def test_a_failing_task_raises_its_exception():
+    tasks = [Task("ok", operator.add, (1, 1)), Task("bad", operator.truediv, (1, 0)), Task("x", abs, (), ("bad",))]
+    for workers in (1, 2):
+        with pytest.raises(ZeroDivisionError):
+            run_graph(tasks, workers)
+
+
+@pytest.mark.parametrize(
+    "tasks, match",
+    [
+        ([Task("a", abs, (1,)), Task("a", abs, (2,))], "twice"),
+        ([Task("b", abs, (), ("a",)), Task("a", abs, (1,))], "not given before"),
+    ],
+)
+def test_bad_graphs_are_refused(tasks, match):
+    with pytest.raises(ValueError, match=match):
+        run_graph(tasks)
+
+
+def test_stash_shares_arrays_with_workers_read_only_and_cleans_up():
+    data = {"u": np.arange(1000.0).reshape(10, 100), "v": np.linspace(0.0, 1.0, 7), "name": "x"}
+    stash = Stash(shared=True)
+    try:
+        stash.put("field", data)
+        got = run_graph([Task("g", stash.get, ("field",))], 2)["g"]  # loaded in a worker, sent back
+        assert got["name"] == "x"
+        for k in ("u", "v"):
+            np.testing.assert_array_equal(got[k], data[k])
+        other = Stash.__new__(Stash)  # this process, as a worker sees it: read from the mapped file
+        other.token, other.folder = "other", stash.folder
+        mapped = other.get("field")
+        np.testing.assert_array_equal(mapped["u"], data["u"])
+        assert not mapped["u"].flags.writeable and mapped["u"].ctypes.data % 64 == 0
+        folder = stash.folder
+    finally:
+        stash.close()
+    assert not os.path.exists(folder)
+    local = Stash(shared=False)
+    local.put("a", data)
+    assert local.get("a") is data and local.folder is None
+    local.close()
+    with pytest.raises(KeyError):
+        local.get("a")
