@@ -5,8 +5,8 @@ Each load case is a few tasks (``rthm_mj.task_graph``): one ``prepare`` (its win
 rig's identification with the PRBS record, computed once and shared by its compensators, as
 ``shared_reference.ReferenceStore`` shares them), one test per compensator, the oracle after the preview-inverse
 test (it starts from that test's desired force) and, with ``write``, the writing of its runs. With
-``workers > 1`` the tasks of all load cases run on that many processes, longest remaining chain first, so every
-worker is busy to the end; the wind field reaches the tests through a memory-mapped file
+``workers > 1`` the tasks of all load cases run on that many processes (this one included), longest remaining
+chain first, so every worker is busy to the end; the wind field reaches the tests through a memory-mapped file
 (``task_graph.Stash``). Every number is the same as when the tasks run one after another in one process.
 """
 
@@ -137,7 +137,8 @@ def table_load_case(task: dict) -> tuple[int, dict, list[str], int]:
 def compute_table(duration=None, lcs=None, out=None, progress=None, workers: int = 1, write=None) -> dict:
     """{lc: {compensator: summary}} for the requested load cases (one shared reference per load case).
 
-    ``workers``: the tasks of all load cases run on that many processes (1: each load case in turn, here);
+    ``workers``: the tasks of all load cases run on that many processes, this one included (1: each load case in
+    turn, here);
     ``write(lc, results, out)``: see ``table_load_case``."""
     if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 64:
         raise ConfigError(f"workers must be an integer in [1, 64], got {workers!r}")

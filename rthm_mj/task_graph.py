@@ -2,11 +2,12 @@
 
 A ``Task`` is a top-level function (pickled by reference into a worker), its fixed arguments and the keys of the
 tasks whose results follow them. ``run_graph`` runs the tasks serially in the order given (a topological one) or,
-with ``workers > 1``, on that many spawned processes (fork is unsafe with MuJoCo/BLAS threads): of the tasks
-whose inputs are ready, the one with the longest chain of estimated costs still to come (itself and its longest
-path of dependants: critical-path list scheduling) goes first, ties in the order given, and no more tasks are
-handed out than there are workers, so the order holds and both cores stay busy to the end. A task that raises
-cancels what has not started and the exception propagates.
+with ``workers > 1``, on this process and ``workers - 1`` spawned ones (fork is unsafe with MuJoCo/BLAS threads;
+this process has imported everything already, a spawned one costs ~1.5 s of imports): of the tasks whose inputs
+are ready, the one with the longest chain of estimated costs still to come (itself and its longest path of
+dependants: critical-path list scheduling) goes first, ties in the order given, and no more tasks are handed out
+than there are processes, so the order holds and every core stays busy to the end. A task that raises cancels
+what has not started and the exception propagates.
 
 ``Stash`` hands large read-only objects (a wind field: ~60 MB) from the task that makes them to the tasks that
 read them through memory-mapped files, not through the driver's pipes: every worker maps the same pages, and
@@ -20,6 +21,7 @@ import os
 import pickle
 import shutil
 import tempfile
+import threading
 import uuid
 from collections.abc import Callable, Hashable, Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -63,37 +65,105 @@ def _check(tasks: list[Task]) -> None:
 
 
 def run_graph(tasks: Iterable[Task], workers: int = 1, on_done: Callable | None = None) -> dict:
-    """{key: result} of every task; ``on_done(key, result)`` in this process as each one finishes."""
+    """{key: result} of every task; ``on_done(key, result)`` in this process as each one finishes. ``workers``:
+    processes in all, this one included (it runs tasks in its main thread, so Ctrl-C stops its task as in a
+    serial run, while a helper thread keeps the ``workers - 1`` spawned ones fed)."""
     tasks = list(tasks)
     _check(tasks)
-    results: dict = {}
     if workers == 1 or len(tasks) <= 1:
+        results: dict = {}
         for t in tasks:
             results[t.key] = t.fn(*t.args, *(results[d] for d in t.deps))
             if on_done is not None:
                 on_done(t.key, results[t.key])
         return results
-    prio = _priorities(tasks)
-    order = {t.key: i for i, t in enumerate(tasks)}
-    waiting = list(tasks)
-    ex = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=get_context("spawn"))
+    state = _State(tasks, on_done)
+    n_pool = min(workers, len(tasks)) - 1
+    ex = ProcessPoolExecutor(max_workers=n_pool, mp_context=get_context("spawn"))
+    feeder = threading.Thread(target=_feed, args=(state, ex, n_pool), name="rthm-task-feeder", daemon=True)
+    feeder.start()
+    try:
+        while True:
+            with state.cond:
+                task = state.take()
+                while task is None:
+                    if state.error is not None:
+                        raise state.error
+                    if state.finished():
+                        return state.results
+                    state.cond.wait()
+                    task = state.take()
+                args = state.args_of(task)
+            state.done(task.key, task.fn(*args))
+    finally:
+        with state.cond:
+            state.stop = True
+            state.cond.notify_all()
+        feeder.join()
+        ex.shutdown(cancel_futures=True)
+
+
+class _State:
+    """What is waiting, taken and done; the tasks in order of priority; one lock for the two threads."""
+
+    def __init__(self, tasks: list[Task], on_done):
+        prio = _priorities(tasks)
+        self.waiting = sorted(tasks, key=lambda t: -prio[t.key])  # stable: ties in the order given
+        self.results: dict = {}
+        self.taken = 0
+        self.error: BaseException | None = None
+        self.stop = False
+        self.cond = threading.Condition()
+        self.on_done = on_done
+
+    def take(self) -> Task | None:
+        """The first ready task by priority (marked taken), or None; with the lock held."""
+        for i, t in enumerate(self.waiting):
+            if all(d in self.results for d in t.deps):
+                self.taken += 1
+                return self.waiting.pop(i)
+        return None
+
+    def args_of(self, task: Task) -> tuple:
+        return (*task.args, *(self.results[d] for d in task.deps))
+
+    def finished(self) -> bool:
+        return not self.waiting and self.taken == 0
+
+    def done(self, key, value) -> None:
+        with self.cond:
+            self.results[key] = value
+            self.taken -= 1
+            try:
+                if self.on_done is not None:
+                    self.on_done(key, value)
+            finally:
+                self.cond.notify_all()
+
+
+def _feed(state: _State, ex: ProcessPoolExecutor, n_pool: int) -> None:
+    """Keep ``n_pool`` tasks on the worker processes (the helper thread of ``run_graph``)."""
     running: dict = {}
     try:
-        while waiting or running:
-            ready = [t for t in waiting if all(d in results for d in t.deps)]
-            ready.sort(key=lambda t: (-prio[t.key], order[t.key]))
-            for t in ready[: max(workers - len(running), 0)]:
-                waiting.remove(t)
-                running[ex.submit(t.fn, *t.args, *(results[d] for d in t.deps))] = t.key
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
-            for f in sorted(done, key=lambda f: order[running[f]]):
-                key = running.pop(f)
-                results[key] = f.result()
-                if on_done is not None:
-                    on_done(key, results[key])
-    finally:
-        ex.shutdown(cancel_futures=True)
-    return results
+        while True:
+            with state.cond:
+                if state.stop or state.error is not None:
+                    return
+                while len(running) < n_pool and (t := state.take()) is not None:
+                    running[ex.submit(t.fn, *state.args_of(t))] = t.key
+                if not running:
+                    if state.finished():
+                        return
+                    state.cond.wait()
+                    continue
+            finished, _ = wait(running, timeout=0.2, return_when=FIRST_COMPLETED)
+            for f in finished:
+                state.done(running.pop(f), f.result())
+    except BaseException as exc:  # a task's exception (or on_done's) goes to the main thread
+        with state.cond:
+            if state.error is None:
+                state.error = exc
+            state.cond.notify_all()
 
 
 # -- large objects shared through memory-mapped files ----------------------------------------------------------

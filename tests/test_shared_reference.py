@@ -5,6 +5,7 @@ table computes one reference per load case, serially or in worker processes with
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -112,3 +113,19 @@ def test_sweep_computes_one_reference_per_key(tmp_path):
     assert rep.failed == 0 and rep.executed == 4
     assert store.computed - computed == 2 and store.shared - shared == 2  # one reference per seed
     assert shared_reference.group_by_reference([r.config(spec.base) for r in spec.runs()]) == [[0, 2], [1, 3]]
+
+
+def _write_summary(lc, results, out):
+    """A ``write`` for compute_table (top level: it runs in whichever process took the load case's last task)."""
+    out.mkdir(parents=True, exist_ok=True)
+    rows = {c: [r.status, r.test.n, "oracle_record" in r.parts] for c, r in results.items()}
+    (out / f"LC{lc}.json").write_text(json.dumps(rows))
+
+
+def test_table_writes_each_load_case_once_its_runs_are_done(tmp_path):
+    rows = compute_table(DUR, [1, 3], out=tmp_path, workers=2, write=_write_summary)
+    for lc in (1, 3):
+        written = json.loads((tmp_path / f"LC{lc}.json").read_text())
+        assert list(written) == ["none", "adaptive", "preview-inverse"]
+        for comp, (status, n, has_oracle) in written.items():
+            assert status == rows[lc][comp]["status"] and n > 0 and has_oracle == (comp == "preview-inverse")

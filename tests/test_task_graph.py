@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import operator
 import os
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 
 import numpy as np
 import pytest
@@ -27,9 +29,10 @@ def test_serial_and_workers_give_the_same_results_and_report_each_task():
     serial = run_graph(_graph(), 1, lambda k, v: seen.append((k, v)))
     assert serial == {"a": 3, "b": 30, "c": 27, "d": -7}
     assert seen == list(serial.items())  # serially: in the order given
-    seen.clear()
-    assert run_graph(_graph(), 2, lambda k, v: seen.append((k, v))) == serial
-    assert sorted(seen) == sorted(serial.items())
+    for workers in (2, 3):  # this process and 1 or 2 spawned ones
+        seen.clear()
+        assert run_graph(_graph(), workers, lambda k, v: seen.append((k, v))) == serial
+        assert sorted(seen) == sorted(serial.items())
 
 
 def test_the_longest_remaining_chain_goes_first():
@@ -60,7 +63,8 @@ def test_stash_shares_arrays_with_workers_read_only_and_cleans_up():
     stash = Stash(shared=True)
     try:
         stash.put("field", data)
-        got = run_graph([Task("g", stash.get, ("field",))], 2)["g"]  # loaded in a worker, sent back
+        with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as ex:
+            got = ex.submit(stash.get, "field").result()  # mapped in a worker process, sent back
         assert got["name"] == "x"
         for k in ("u", "v"):
             np.testing.assert_array_equal(got[k], data[k])
