@@ -75,7 +75,8 @@ def _write(lc: int, out: str, write, *results) -> None:
     write(lc, dict(zip((c for c, _ in STRATEGIES), results, strict=True)), Path(out))
 
 
-def _tasks(lc: int, duration, stash: Stash, out, write) -> list[Task]:
+def load_case_tasks(lc: int, duration, stash: Stash, out, write) -> list[Task]:
+    """The tasks of one load case in a topological order (prepare, the tests, the oracle, the writing)."""
     tasks = [Task(("prepare", lc), _prepare, (lc, duration, stash), cost=COST_S["prepare"])]
     for comp, _ in STRATEGIES:
         cost = COST_S.get(comp, COST_S["none"])
@@ -128,7 +129,7 @@ def table_load_case(task: dict) -> tuple[int, dict, list[str], int]:
     rows = _Rows(task.get("progress"))
     stash = Stash(shared=False)
     try:
-        run_graph(_tasks(lc, task["duration"], stash, task.get("out"), task.get("write")), 1, rows)
+        run_graph(load_case_tasks(lc, task["duration"], stash, task.get("out"), task.get("write")), 1, rows)
     finally:
         stash.close()
     return lc, rows.of(lc), rows.msgs, rows.references
@@ -153,7 +154,7 @@ def compute_table(duration=None, lcs=None, out=None, progress=None, workers: int
     rows = _Rows(progress)
     stash = Stash(shared=True)
     try:
-        run_graph([t for lc in lcs for t in _tasks(lc, duration, stash, out, write)], workers, rows)
+        run_graph([t for lc in lcs for t in load_case_tasks(lc, duration, stash, out, write)], workers, rows)
     finally:
         stash.close()
     return {lc: rows.of(lc) for lc in lcs}

@@ -85,14 +85,15 @@ def run_graph(tasks: Iterable[Task], workers: int = 1, on_done: Callable | None 
     try:
         while True:
             with state.cond:
-                task = state.take()
-                while task is None:
-                    if state.error is not None:
+                while True:
+                    if state.error is not None:  # a worker's task failed: take nothing more
                         raise state.error
+                    task = state.take()
+                    if task is not None:
+                        break
                     if state.finished():
                         return state.results
                     state.cond.wait()
-                    task = state.take()
                 args = state.args_of(task)
             state.done(task.key, task.fn(*args))
     finally:
