@@ -86,7 +86,8 @@ def test_time_series_figures_plot_the_result_channels(result):
     assert "(full scale)" in fig.axes[0].get_ylabel()
     assert fig.axes[0].child_axes[0].get_ylabel() == "[mm] (model scale)"  # the secondary axis
     fig = vf.estimates_figure(result.test)
-    assert [ax.get_ylabel() for ax in fig.axes] == ["RLS parameters theta [-]", "identified loop delay [exchanges]"]
+    labels = [ax.get_ylabel().replace("\n", " ") for ax in fig.axes]  # the unit on its own line
+    assert labels == ["RLS parameters theta [-]", "identified loop delay [exchanges]"]
     np.testing.assert_array_equal(fig.axes[0].lines[0].get_ydata(), result.test["Comp.theta_0"])
     np.testing.assert_array_equal(fig.axes[0].lines[1].get_ydata(), result.test["Comp.theta_1"])
 
@@ -103,7 +104,7 @@ def test_estimate_panels_leave_out_flags_and_counters():
     assert panels == [["Comp.theta_0", "Comp.theta_1"], ["Comp.delay_steps"], ["Comp.delay_s"]]
     assert vf.estimate_panels(res.test, max_panels=2) == panels[:2]
     fig = vf.estimates_figure(res.test)
-    assert fig.axes[2].get_ylabel() == "identified loop delay [s, model scale]"
+    assert fig.axes[2].get_ylabel() == "identified loop delay\n[s, model scale]"  # the unit on its own line
 
 
 def test_force_closeup_is_centred_on_the_largest_ec_error(result):

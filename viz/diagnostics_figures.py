@@ -19,7 +19,7 @@ import numpy as np
 from rthm_mj.diagnostics import apply_response
 from rthm_mj.oracle import loading_response_of
 from rthm_mj.result import HybridTestResult
-from rthm_mj.viz.figures import _figure
+from rthm_mj.viz.figures import _fitted, _run_figure, save_png
 
 MARK_COLORS = {"1P": "tab:green", "3P": "tab:red", "tower": "k"}
 
@@ -28,7 +28,7 @@ def tracking_tf_figure(result: HybridTestResult):
     tf = result.metrics.get("transfer")
     if not tf:
         return None
-    fig, ax = _figure(3, 1, size=(9.0, 7.5), sharex=True)
+    fig, ax = _run_figure(3, 1, size=(9.0, 7.5), sharex=True)
     f = np.asarray(tf["f_hz"])
     ax[0, 0].semilogx(f, tf["gain"], color="tab:orange")
     ax[0, 0].axhline(1.0, color="0.5", lw=0.8)
@@ -48,7 +48,7 @@ def tracking_tf_figure(result: HybridTestResult):
         a.grid(True, which="both", alpha=0.3)
     ax[0, 0].legend(fontsize=8)
     ax[0, 0].set_title(f"force tracking, {result.config.get('name')} {result.config.get('compensator')}")
-    return fig
+    return _fitted(fig)
 
 
 def error_split_figure(result: HybridTestResult, width_model_s: float = 4.0):
@@ -61,7 +61,7 @@ def error_split_figure(result: HybridTestResult, width_model_s: float = 4.0):
     time = t["Time_[s]"]
     mid = time[len(time) // 2]
     sel = (time >= mid) & (time <= mid + width_model_s)
-    fig, ax = _figure(2, 1, size=(9.0, 6.5))
+    fig, ax = _run_figure(2, 1, size=(9.0, 6.5))
     a = ax[0, 0]
     for series, label in ((target - f, "prediction"), (y - target, "inversion"), (m - y, "noise")):
         a.plot(time[sel], series[sel] * 1e3, lw=0.9, label=label)
@@ -79,7 +79,7 @@ def error_split_figure(result: HybridTestResult, width_model_s: float = 4.0):
         th, tt = result.metrics["rot_thrust"], orc["rot_thrust"]
         title += f"; thrust J3 {th['J3_percent']:.3f} % (oracle {tt['J3_percent']:.3f} %)"
     b.set_title(title)
-    return fig
+    return _fitted(fig)
 
 
 def write_diagnostics_figures(result: HybridTestResult, out_dir: str | Path, dpi: int = 110) -> dict[str, Path]:
@@ -90,5 +90,5 @@ def write_diagnostics_figures(result: HybridTestResult, out_dir: str | Path, dpi
         if fig is None:
             continue
         paths[name] = out / f"{name}.png"
-        fig.savefig(paths[name], dpi=dpi)
+        save_png(fig, paths[name], dpi)
     return paths

@@ -38,6 +38,7 @@ from rthm_mj.result import HybridTestResult, RunRecord
 from rthm_mj.scaling import FROUDE_90
 from rthm_mj.tower.params import AS_BUILT_F1_HZ, DESIGN_F1_HZ
 from rthm_mj.viz.labels import estimate_label
+from rthm_mj.viz.layout import fit_margins
 
 #: First fore-aft frequency of the model tower [Hz, model scale] by variant, the tower package's targets (paper
 #: Table 4: 3.15 Hz design, 3.28 Hz as built). Used when the run's metadata does not carry the tuned model's own
@@ -46,14 +47,39 @@ TOWER_F1_MODEL_HZ = {"design": DESIGN_F1_HZ, "as-built": AS_BUILT_F1_HZ}
 TEST_COLOR, REF_COLOR = "tab:orange", "tab:blue"
 
 
-def _figure(nrows=1, ncols=1, size=(9.0, 4.5), **kw):
+def _figure(nrows=1, ncols=1, size=(9.0, 4.5), layout="constrained", **kw):
+    """A Figure on its own Agg canvas with a grid of axes (2-D array). ``layout=None``: no layout engine; the
+    caller fits the margins once its content is complete (``_fitted``), and ``savefig`` draws it once."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=size, layout="constrained")
+    fig = Figure(figsize=size, layout=layout)
     FigureCanvasAgg(fig)
     axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
     return fig, axes
+
+
+def _run_figure(nrows=1, ncols=1, size=(9.0, 4.5), **kw):
+    """``_figure`` for the figures of a run (written by every ``rthm run --out``): no layout engine, margins
+    from the texts (``viz.layout``; constrained layout cost about 1 s of the 2.8 s of these figures)."""
+    return _figure(nrows, ncols, size, layout=None, **kw)
+
+
+#: zlib level of the PNG files: 3 instead of Pillow's 6 writes the same pixels in about half the time (27 vs 47 ms
+#: for a 990 x 715 figure), files about 7 % larger
+PNG_COMPRESS_LEVEL = 3
+
+
+def save_png(fig, path: str | Path, dpi: int) -> Path:
+    """Write ``fig`` as a PNG file (one draw: the run's figures have no layout engine, see ``_run_figure``)."""
+    fig.savefig(path, dpi=dpi, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    return Path(path)
+
+
+def _fitted(fig):
+    """``fig`` with its margins fitted to its texts (``viz.layout.fit_margins``), ready to save."""
+    fit_margins(fig)
+    return fig
 
 
 MIN_PSD_SAMPLES = 16  # rthm_mj.metrics.psd needs at least 16 samples
@@ -154,7 +180,7 @@ def forces_figure(result: HybridTestResult, width_model_s: float = 4.0):
     """Figs. 3-5: (a) close-up of FDes, FCmd, FMeas (model scale), (b) Ec history."""
     _check(result, ("Time_[s]", "FDes_[N]", "FCmd_[N]", "FMeas_[N]", "Ec_[-]"))
     rec = result.test
-    fig, ax = _figure(2, 1, size=(9.0, 6.5))
+    fig, ax = _run_figure(2, 1, size=(9.0, 6.5))
     lo, hi = closeup_window(result, width_model_s)
     t = rec["Time_[s]"]
     sel = (t >= lo) & (t <= hi)
@@ -177,13 +203,13 @@ def forces_figure(result: HybridTestResult, width_model_s: float = 4.0):
         xlabel="time [s] (model scale)", ylabel="$E_c - 1 = F_a/F_e - 1$ [%]", title="(b) correlation error, eq. (18)"
     )
     ax[1, 0].legend(loc="best")
-    return fig
+    return _fitted(fig)
 
 
 def thrust_figure(result: HybridTestResult, width_full_s: float = 40.0):
     """Fig. 9: rotor thrust of the test and the reference (full scale), whole record and a close-up."""
     _check(result, ("TimeFull_[s]", "RotThrust_[kN]"))
-    fig, ax = _figure(2, 1, size=(9.0, 6.5))
+    fig, ax = _run_figure(2, 1, size=(9.0, 6.5))
     lo_m, _ = closeup_window(result, width_full_s / math.sqrt(FROUDE_90.lam))
     lo = lo_m * math.sqrt(FROUDE_90.lam)
     mark_transient(ax[0, 0], result)
@@ -193,7 +219,7 @@ def thrust_figure(result: HybridTestResult, width_full_s: float = 40.0):
         a.legend(loc="best")
     ax[0, 0].set_title("rotor thrust RotThrust, test vs reference" + _status_note(result))
     ax[1, 0].set_title("close-up")
-    return fig
+    return _fitted(fig)
 
 
 #: Welch segment of the thrust PSD (full-scale s): 100 s resolve 0.01 Hz, the paper's Fig. 10 starts there
@@ -204,7 +230,7 @@ def thrust_psd_figure(result: HybridTestResult, segment_full_s: float | None = P
     """Fig. 10: PSD of the rotor thrust (log-log) with 1P, 3P, 6P and the tower frequency marked. Welch segments
     of ``segment_full_s`` (shortened to the record after the transient when that is shorter; None: an eighth)."""
     _check(result, ("TimeFull_[s]", "RotThrust_[kN]", "RotSpeed_[rpm]"))
-    fig, ax = _figure(size=(9.0, 5.0))
+    fig, ax = _run_figure(size=(9.0, 5.0))
     a = ax[0, 0]
     for rec, label, color in (
         (result.reference, "reference simulation", REF_COLOR),
@@ -236,13 +262,13 @@ def thrust_psd_figure(result: HybridTestResult, segment_full_s: float | None = P
         + f"), mean rotor speed {rpm:.2f} rpm",
     )
     a.legend(loc="lower left", fontsize=8)
-    return fig
+    return _fitted(fig)
 
 
 def tower_top_figure(result: HybridTestResult):
     """Fig. 11: tower-top fore-aft displacement of the test and the reference (full scale; model on the right)."""
     _check(result, ("TimeFull_[s]", "TTDspFA_[m]"))
-    fig, ax = _figure(size=(9.0, 4.5))
+    fig, ax = _run_figure(size=(9.0, 4.5))
     a = ax[0, 0]
     mark_transient(a, result)
     _two_runs(a, result, "TTDspFA_[m]")
@@ -255,14 +281,14 @@ def tower_top_figure(result: HybridTestResult):
     sec = a.secondary_yaxis("right", functions=(lambda x: x / lam * 1e3, lambda y: y * lam / 1e3))
     sec.set_ylabel("[mm] (model scale)")
     a.legend(loc="best")
-    return fig
+    return _fitted(fig)
 
 
 def sync_error_figure(result: HybridTestResult):
     """e(t) = (test - reference) / max|reference| [%] of the rotor thrust and the tower-top displacement (full
     scale), normalised as the metrics are (max|reference| after the start-up transient), with J1, J2, J3."""
     _check(result, ("TimeFull_[s]", *(q.channel for q in SYNC_QUANTITIES)))
-    fig, ax = _figure(len(SYNC_QUANTITIES), 1, size=(9.0, 6.0), sharex=True)
+    fig, ax = _run_figure(len(SYNC_QUANTITIES), 1, size=(9.0, 6.0), sharex=True)
     n = min(result.test.n, result.reference.n)
     k0 = min(_skip_rows(result, result.reference), max(n - 1, 0))
     t = result.reference["TimeFull_[s]"][:n]
@@ -275,12 +301,12 @@ def sync_error_figure(result: HybridTestResult):
         m = result.metrics.get(q.key) if isinstance(result.metrics, dict) else None
         title = f"{q.label}: synchronisation error e = (test - reference) / max|reference|"
         if m and "J3_percent" in m:
-            title += f"; J1 {m['J1_percent']:.2f} %, J2 {m['J2_percent']:.2f} %, J3 {m['J3_percent']:.2f} %"
+            title += f"\nJ1 {m['J1_percent']:.2f} %, J2 {m['J2_percent']:.2f} %, J3 {m['J3_percent']:.2f} %"
         a.set(ylabel="e [%]", title=title)
         a.axhline(0.0, color="k", lw=0.6)
         a.legend(loc="best", fontsize=8)
     ax[-1, 0].set_xlabel("time [s] (full scale)")
-    return fig
+    return _fitted(fig)
 
 
 #: how the comparison figures draw each run: reference first, then the tests in the order given
@@ -295,7 +321,7 @@ def comparison_figure(results: dict[str, HybridTestResult], quantity=ROT_THRUST)
         raise ValueError("comparison_figure needs at least one result")
     first = next(iter(results.values()))
     _check(first, ("TimeFull_[s]", quantity.channel))
-    fig, ax = _figure(size=(10.0, 4.8))
+    fig, ax = _run_figure(size=(10.0, 4.8))
     a = ax[0, 0]
     mark_transient(a, first)
     ref = first.reference
@@ -311,7 +337,7 @@ def comparison_figure(results: dict[str, HybridTestResult], quantity=ROT_THRUST)
         title=f"{first.config.get('name')}: {quantity.label}, reference and tests on one axes",
     )
     a.legend(loc="best", fontsize=8)
-    return fig
+    return _fitted(fig)
 
 
 def write_comparison_figures(results: dict[str, HybridTestResult], out_dir: str | Path, dpi: int = 110) -> list:
@@ -321,7 +347,7 @@ def write_comparison_figures(results: dict[str, HybridTestResult], out_dir: str 
     paths = []
     for name, q in (("comparison_thrust", ROT_THRUST), ("comparison_tower_top", TOWER_TOP_DISPLACEMENT)):
         paths.append(out / f"{name}.png")
-        comparison_figure(results, q).savefig(paths[-1], dpi=dpi)
+        save_png(comparison_figure(results, q), paths[-1], dpi)
     return paths
 
 
@@ -348,24 +374,30 @@ def estimates_figure(record: RunRecord, title: str = "compensator estimates", ma
     panels = estimate_panels(record, max_panels)
     if not panels:
         return None
-    fig, ax = _figure(len(panels), 1, size=(9.0, 1.6 + 1.5 * len(panels)), sharex=True)
+    fig, ax = _run_figure(len(panels), 1, size=(9.0, 1.6 + 1.5 * len(panels)), sharex=True)
     t = record["Time_[s]"]
     for a, group in zip(ax[:, 0], panels, strict=True):
         for name in group:
             a.plot(t, record[name], lw=1.0, label=name[5:], color=TEST_COLOR if len(group) == 1 else None)
         if len(group) > 1:
             a.legend(loc="best", fontsize=8, ncol=min(len(group), 5))
-            a.set_ylabel("RLS parameters theta [-]")
+            a.set_ylabel(_two_lines("RLS parameters theta [-]"))
         else:
             a.set_ylabel(_estimate_label(group[0][5:]))
     ax[-1, 0].set_xlabel("time [s] (model scale)")
     ax[0, 0].set_title(title)
-    return fig
+    return _fitted(fig)
 
 
 def _estimate_label(name: str) -> str:
-    """Axis label in words with the unit (``viz.labels``)."""
-    return estimate_label(name)
+    """Axis label in words with the unit (``viz.labels``), the unit on a second line."""
+    return _two_lines(estimate_label(name))
+
+
+def _two_lines(label: str) -> str:
+    """``words [unit]`` as two lines: an estimate's panel is ~1.3 in high, shorter than most labels on one line
+    (which then ran into the neighbouring panels)."""
+    return label.replace(" [", "\n[", 1)
 
 
 def write_run_figures(result: HybridTestResult, out_dir: str | Path, dpi: int = 110) -> dict[str, Path]:
@@ -386,5 +418,5 @@ def write_run_figures(result: HybridTestResult, out_dir: str | Path, dpi: int = 
         if fig is None:
             continue
         paths[name] = out / f"{name}.png"
-        fig.savefig(paths[name], dpi=dpi)
+        save_png(fig, paths[name], dpi)
     return paths
