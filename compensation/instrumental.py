@@ -20,16 +20,22 @@ least-squares value, whose recursion carries the guards (trace bound, covariance
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
-from scipy.linalg import lapack
 
 from rthm_mj.compensation.base import check_range
 from rthm_mj.compensation.rls import RecursiveLeastSquares, offline_start
 
-#: LAPACK's divide-and-conquer SVD, called directly: half the cost of numpy's wrapper for a 5 x 5 matrix
-_GESDD = lapack.get_lapack_funcs("gesdd", (np.zeros((1, 1)),))
+
+@functools.cache
+def _gesdd():
+    """LAPACK's divide-and-conquer SVD, called directly: half the cost of numpy's wrapper for a 5 x 5 matrix
+    (scipy.linalg looked up on first use, not with the package: ``rthm --help`` stays fast)."""
+    from scipy.linalg import lapack
+
+    return lapack.get_lapack_funcs("gesdd", (np.zeros((1, 1)),))
 
 
 def instrumental_start(Phi, Y, Z, *, cond_max: float = 1e12):
@@ -129,7 +135,7 @@ class InstrumentalVariables:
         return self._solve(self._A0, self._b0, self.ls._theta0)
 
     def _solve(self, A, b, anchor):
-        U, s, Vt, info = _GESDD(A)
+        U, s, Vt, info = _gesdd()(A)
         if info != 0:  # the SVD did not converge (non-finite moments): keep the anchor
             return anchor.copy()
         mu2 = (self.ridge * float(np.sqrt(np.dot(s, s)))) ** 2

@@ -31,8 +31,6 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
-from scipy.linalg import solve_toeplitz
-from scipy.signal import lfilter
 
 from rthm_mj.compensation.loading_fit import RationalModel, fit_steiglitz_mcbride
 
@@ -83,6 +81,8 @@ class FitInfo:
 def _fir_ls(u: np.ndarray, y: np.ndarray, taps: int, nk: int = 0) -> np.ndarray:
     """Least-squares FIR y_k = sum_j h_j u_{k-nk-j} (j < taps) from a record starting at rest (normal equations
     of the Toeplitz regressor, built by correlation: O(N taps))."""
+    from scipy.linalg import solve_toeplitz  # scipy imported where used: ``rthm --help`` stays fast
+
     n = u.size
     taps = min(taps, n // 4)
     # autocorrelation r_uu[j] and cross-correlation r_yu[j] over the record (zero before the start)
@@ -104,6 +104,8 @@ def dead_time(u, y) -> int:
 
 def output_error(model: RationalModel, u: np.ndarray, y: np.ndarray) -> float:
     """rms(y - model u) / rms(y) on a record from rest (inf for an unstable model)."""
+    from scipy.signal import lfilter
+
     if not model.stable:
         return float("inf")
     yh = lfilter(np.concatenate([np.zeros(model.nk), model.b]), model.a, u)
@@ -112,6 +114,8 @@ def output_error(model: RationalModel, u: np.ndarray, y: np.ndarray) -> float:
 
 def _refit_numerator(a: np.ndarray, u: np.ndarray, y: np.ndarray, nb: int, nk: int) -> RationalModel:
     """B for a fixed (stable) A: y = z^-nk B / A u is linear in B (least squares on u filtered by 1 / A)."""
+    from scipy.signal import lfilter
+
     uf = lfilter([1.0], a, u)
     n = u.size
     X = np.column_stack([np.concatenate([np.zeros(nk + j), uf[: n - nk - j]]) for j in range(nb + 1)])

@@ -11,7 +11,6 @@ one sample at a time; unit DC gain, started in steady state.
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import butter, lfilter, lfilter_zi
 
 
 class LowPass:
@@ -21,6 +20,9 @@ class LowPass:
         nyq = 0.5 / dt
         if not 0.0 < cutoff < nyq:
             raise ValueError(f"prefilter_hz must be in (0, {nyq:g}) (below the exchange Nyquist), got {cutoff}")
+        # scipy.signal imported here, not with the package: its import alone is ~0.7 s (``rthm --help``)
+        from scipy.signal import butter, lfilter_zi
+
         b, a = butter(order, cutoff / nyq)
         self.b = np.zeros(3)
         self.a = np.zeros(3)
@@ -47,6 +49,8 @@ class LowPass:
 
     def filter(self, x) -> np.ndarray:
         """A whole record, from steady state at its first sample (the state is not changed)."""
+        from scipy.signal import lfilter
+
         x = np.asarray(x, dtype=float)
         y, _ = lfilter(self.b, self.a, x, zi=self._zi * x[0])
         return y

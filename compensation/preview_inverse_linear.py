@@ -25,7 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from rthm_mj.compensation.loading_fit import fit_rational
 
@@ -44,6 +43,8 @@ class LookAheadFilter:
 
 
 def _impulse(num: np.ndarray, den: np.ndarray, n: int) -> np.ndarray:
+    from scipy.signal import lfilter  # imported where used: ``rthm --help`` stays fast
+
     x = np.zeros(n)
     x[0] = 1.0
     return lfilter(num, den, x)

@@ -10,7 +10,7 @@ from rthm_mj.cli.study_interlock import register_interlock
 
 
 def _register_compensators(sub) -> None:
-    from rthm_mj.studies.compensators import (
+    from rthm_mj.studies.compensator_settings import (  # the settings only: not the rotor nor scipy
         ALGORITHMS,
         DEFAULT_NOISE_DESIRED_N,
         DEFAULT_NOISE_MEASURED_N,
