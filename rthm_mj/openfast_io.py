@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rthm_mj import __version__
+from rthm_mj.text_rows import write_rows
 
 if TYPE_CHECKING:
     from rthm_mj.result import RunRecord
@@ -130,5 +131,5 @@ def write_out(record: RunRecord, path: str | Path, about: str | None = None) -> 
         fh.write(f"{_description(record, about).encode('ascii', 'replace').decode()}\n\n")
         fh.write("\t".join(names) + "\n")
         fh.write("\t".join(f"({u})" for u in units) + "\n")
-        np.savetxt(fh, data, delimiter="\t", fmt="%.9E")
+        write_rows(fh, data, "%.9E")  # what np.savetxt(fmt="%.9E") writes, ~3x faster
     return path

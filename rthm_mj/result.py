@@ -24,6 +24,7 @@ from rthm_mj.atomic import (
 from rthm_mj.exitcodes import code_for_status
 from rthm_mj.jsonio import dumps
 from rthm_mj.openfast_io import write_out, write_outb
+from rthm_mj.text_rows import write_rows
 from rthm_mj.timing import loop_timing
 
 #: Channels every run records, with their meaning (scale in brackets).
@@ -89,7 +90,8 @@ class RunRecord:
             if data is None or data.size == 0:
                 fh.write(header + "\n")
             else:
-                np.savetxt(fh, data, delimiter="\t", header=header, comments="", fmt="%.9g")
+                fh.write(header + "\n")
+                write_rows(fh, data, "%.9g")  # what np.savetxt(fmt="%.9g") writes, ~3x faster
 
         return write_atomic(path, write)
 
