@@ -1,11 +1,13 @@
 """The run's figures are laid out without a layout engine (``viz.layout``: margins measured from the texts, one
 draw): every title, label and tick label lies inside the figure, the texts of stacked axes do not overlap, and the
 margins are tight (no more than the clearance beyond the outermost text). On a synthetic result, on one stopped
-early (two-line titles) and on a real short run with its diagnostics figures."""
+early (two-line titles), on a real short run with its diagnostics figures, and on a sweep's summary figure."""
 
 from __future__ import annotations
 
 import pytest
+from matplotlib.text import Text
+from test_sweep_cli import _row
 from test_viz_figures import _stopped
 from test_viz_synthetic import synthetic_result
 
@@ -15,6 +17,7 @@ from rthm_mj.oracle import attach_diagnostics
 from rthm_mj.viz import diagnostics_figures as vd
 from rthm_mj.viz import figures as vf
 from rthm_mj.viz.layout import EDGE_PT
+from rthm_mj.viz.sweep_figures import sweep_summary_figure
 
 #: what a measured margin may differ from the drawn texts' (font hinting, rounding) [px at the figure's dpi]
 SLACK_PX = 6.0
@@ -42,9 +45,13 @@ def check_layout(name: str, fig) -> None:
     box = fig.bbox
     edge_px = EDGE_PT * fig.dpi / 72.0
     boxes = [ax.get_tightbbox(renderer) for ax in fig.axes]
-    for ax, b in zip(fig.axes, boxes, strict=True):
+    names = [repr(ax.get_title() or ax.get_ylabel()) for ax in fig.axes]
+    sup = [t for t in fig.findobj(Text) if fig.get_suptitle() and t.get_text() == fig.get_suptitle()]
+    boxes += [t.get_window_extent(renderer) for t in sup[:1]]
+    names += ["the suptitle"] * len(sup[:1])
+    for what, b in zip(names, boxes, strict=True):
         inside = b.x0 >= box.x0 - 1 and b.y0 >= box.y0 - 1 and b.x1 <= box.x1 + 1 and b.y1 <= box.y1 + 1
-        assert inside, f"{name}: texts of {ax.get_title() or ax.get_ylabel()!r} leave the figure: {b} vs {box}"
+        assert inside, f"{name}: texts of {what} leave the figure: {b} vs {box}"
     for i in range(len(boxes)):
         for j in range(i + 1, len(boxes)):
             a, b = boxes[i], boxes[j]
@@ -86,6 +93,11 @@ def test_real_run_and_diagnostics_figures_are_laid_out(real_result):
     assert figs["tracking_tf"] is not None and figs["error_split"] is not None
     for name, fig in figs.items():
         check_layout(name, fig)
+
+
+def test_sweep_summary_figure_is_laid_out():
+    rows = [_row(w, c, j, j + 1.0) for w in (8.0, 11.4, 18.0) for c, j in (("none", 4.0), ("adaptive", 1.0))]
+    check_layout("sweep summary", sweep_summary_figure(rows + [_row(8.0, "none", None, None, "failed")]))
 
 
 def test_the_check_sees_a_clipped_and_a_loose_layout():

@@ -195,6 +195,7 @@ def _fit_once(fig) -> None:
     w_pt, h_pt = fig.get_figwidth() * 72.0, fig.get_figheight() * 72.0
     left, right = cols_left[0] + EDGE_PT, cols_right[-1] + EDGE_PT
     top, bottom = rows_top[0] + EDGE_PT, rows_bottom[-1] + EDGE_PT
+    top += _suptitle(fig, h_pt)
     hgap = max((rows_bottom[i] + rows_top[i + 1] + EDGE_PT for i in range(nrows - 1)), default=0.0)
     wgap = max((cols_right[i] + cols_left[i + 1] + EDGE_PT for i in range(ncols - 1)), default=0.0)
     axes_h = (h_pt - top - bottom - (nrows - 1) * hgap) / nrows
@@ -209,3 +210,16 @@ def _fit_once(fig) -> None:
         hspace=hgap / axes_h,
         wspace=wgap / axes_w,
     )
+
+
+def _suptitle(fig, h_pt: float) -> float:
+    """Put ``fig``'s suptitle (if any) ``EDGE_PT`` below the top edge; returns the room it takes [pt]."""
+    import matplotlib as mpl
+    from matplotlib.font_manager import FontProperties
+
+    text = fig.get_suptitle()
+    if not text:
+        return 0.0
+    prop = FontProperties(size=mpl.rcParams["figure.titlesize"], weight=mpl.rcParams["figure.titleweight"])
+    fig.suptitle(text, y=1.0 - EDGE_PT / h_pt)  # its top (va="top", the default) there
+    return _size(text, prop)[1] + EDGE_PT

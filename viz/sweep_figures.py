@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from rthm_mj.objects import SYNC_QUANTITIES
+from rthm_mj.viz.figures import _fitted, _run_figure, save_png
 
 SIGNAL_TITLES = {q.key: q.label for q in SYNC_QUANTITIES}
 
@@ -46,14 +47,9 @@ def summary_table(
 
 def sweep_summary_figure(rows: list[dict], signals: tuple[str, ...] = tuple(SIGNAL_TITLES)):
     """J1 (top row) and J3 (bottom row) against wind speed per compensator, one column per signal."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     if not rows:
         raise ValueError("the sweep has no runs to plot")
-    fig = Figure(figsize=(5.0 * len(signals), 7.0), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax = fig.subplots(2, len(signals), squeeze=False, sharex=True)
+    fig, ax = _run_figure(2, len(signals), size=(5.0 * len(signals), 7.0), sharex=True)
     n_metrics = sum(
         r.get("status") == "ok" and any(r.get(f"{sig}.J3_percent") is not None for sig in signals) for r in rows
     )
@@ -73,13 +69,13 @@ def sweep_summary_figure(rows: list[dict], signals: tuple[str, ...] = tuple(SIGN
     ax[0, 0].legend(title="compensator", fontsize=8)
     fig.suptitle(
         f"sweep summary: {n_metrics} of {len(rows)} runs gave metrics ({n_stopped} tests stopped early, "
-        f"{n_failed} runs failed); mean over TI, delay, seed; bars min-max"
+        f"{n_failed} runs failed)\nmean over TI, delay, seed; bars min-max"  # one line was wider than the figure
     )
-    return fig
+    return _fitted(fig)
 
 
 def write_sweep_summary(rows: list[dict], path: str | Path, dpi: int = 110) -> Path:
     """Write the summary figure to ``path`` (PNG)."""
     path = Path(path)
-    sweep_summary_figure(rows).savefig(path, dpi=dpi)
+    save_png(sweep_summary_figure(rows), path, dpi)
     return path
