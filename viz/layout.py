@@ -1,15 +1,14 @@
 """Margins of a grid of axes computed from their texts, without drawing: the layout of the run's figures.
 
-matplotlib's constrained layout measures every artist of a figure (ticks, tick labels, legends) by laying it out
-before the draw, twice, and ``savefig`` then draws a third time: for the figures of one ``rthm run`` that was
-about 1 s of the 2.8 s they took. The room the axes need around them depends on only a few texts, all known
-before the draw: the title, the axis labels, the tick labels (the locator's positions in the final view, formatted
-as the draw formats them) and an axis offset text. ``fit_margins`` measures those (font metrics, no renderer),
-sets the figure's subplot parameters once, and the figure is then drawn once, with no layout engine.
+``savefig`` draws a figure that has a layout engine twice (a dry draw for the layout, then the real one), and
+constrained layout measures every artist (ticks, tick labels, legends) in each: for the 8 figures of one
+``rthm run`` that was about 1 s of the 2.8 s they took. The room the axes need around them depends on a few texts,
+all known before the draw: the titles, the axis labels, the tick labels (the locators' positions in the final
+view, formatted as the draw formats them) and the axis offset texts. ``fit_margins`` measures those (font
+metrics, no renderer), sets the figure's subplot parameters, and the figure is drawn once, with no layout engine.
 
-Only plain grids of axes (``Figure.subplots``), with secondary axes on the right, are fitted; texts placed
-freely in figure coordinates are not looked at. Lengths are in points (1/72 in).
-"""
+Only plain grids of axes (``Figure.subplots``), with secondary axes and a suptitle, are fitted; other texts placed
+freely in figure coordinates are not looked at. Lengths are in points (1/72 in)."""
 
 from __future__ import annotations
 
