@@ -60,12 +60,19 @@ def openfast_table(record: RunRecord) -> tuple[list[str], list[str], np.ndarray]
     return list(names), list(units), data
 
 
+#: largest deviation of a record's time from t0 + i dt that .outb's (t0, dt) still stands for, in steps
+UNIFORM_TIME_TOL = 1e-6
+
+
 def _uniform_time(t: np.ndarray) -> tuple[float, float]:
     if t.size < 2:
         return (float(t[0]) if t.size else 0.0), 0.0
     step = (float(t[-1]) - float(t[0])) / (t.size - 1)
     rebuilt = t[0] + step * np.arange(t.size)
-    if not (step > 0.0 and np.max(np.abs(rebuilt - t)) <= 1e-9 * step):
+    # the run's clock adds the physics step once per substep (MuJoCo), so a 380 s record drifts ~3e-10 s from
+    # t0 + i dt: 1e-6 of a step admits that round-off (the .outb file stores t0 and dt only; its channels are
+    # int16-packed to ~1e-5) and still refuses a record with a missing or shifted sample
+    if not (step > 0.0 and np.max(np.abs(rebuilt - t)) <= UNIFORM_TIME_TOL * step):
         raise ValueError("the full-scale time of the record is not uniform: it cannot be written as OpenFAST .outb")
     return float(t[0]), step
 

@@ -68,3 +68,18 @@ def test_non_uniform_time_is_refused(tmp_path):
     rec.channels["TimeFull_[s]"][5] += 1e-3
     with pytest.raises(ValueError, match="not uniform"):
         write_outb(rec, tmp_path / "bad.outb")
+
+
+def test_a_run_clocks_round_off_is_uniform_time(tmp_path):
+    # the loop's time is MuJoCo's clock (the 0.5 ms physics step added 20 times an exchange) times sqrt(90): over
+    # a 380 s run (4006 exchanges) it drifts ~3e-10 s from t0 + i dt, which .outb's (t0, dt) must still take
+    rec = _record(n=4006)
+    t, clock = np.empty(4006), 0.0
+    for i in range(4006):
+        for _ in range(20):
+            clock += 0.0005
+        t[i] = clock
+    rec.channels["Time_[s]"] = t
+    rec.channels["TimeFull_[s]"] = t * np.sqrt(90.0)
+    df = FASTOutputFile(str(write_outb(rec, tmp_path / "run.outb"))).toDataFrame()
+    np.testing.assert_allclose(df["Time_[s]"].to_numpy(), rec["TimeFull_[s]"], rtol=1e-9)
