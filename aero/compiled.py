@@ -9,11 +9,17 @@ Compiled code is cached on disk (``cache=True``): numba writes it beside the sou
 (``~/.cache/numba``; ``NUMBA_CACHE_DIR`` overrides both). The first run after an install compiles (~2 s, README
 Performance); later runs load the cache. Where no cache directory is writable at all, the kernels are compiled
 in memory at every start instead of failing.
+
+numba invalidates a cached kernel when its own source file changes, not when a kernel it calls in another file
+does: a kernel that calls across files carries those files' digest (``sources_digest``) in a closure cell, which
+numba hashes into its cache key (``rthm_mj.aero.step_jit``).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+from pathlib import Path
 
 try:  # the numpy paths are complete without it
     if os.environ.get("RTHM_MJ_NUMBA", "1") == "0":
@@ -40,3 +46,11 @@ def njit(fn=None, *, fastmath: bool = False):
         return numba.njit(cache=True, nogil=True, fastmath=fastmath)(fn)
     except RuntimeError:  # "cannot cache function ...: no locator available": no writable cache directory
         return numba.njit(cache=False, nogil=True, fastmath=fastmath)(fn)
+
+
+def sources_digest(*modules) -> str:
+    """sha256 of the source files of ``modules``: for the cache key of a kernel that calls kernels in them."""
+    h = hashlib.sha256()
+    for m in modules:
+        h.update(Path(m.__file__).read_bytes())
+    return h.hexdigest()

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from functools import cached_property
 
 
 @dataclass(frozen=True)
@@ -56,25 +57,26 @@ class ControllerParams:
                 "controller: region 2 and 2.5 torque laws do not intersect (vs_rgn2_k too large for vs_slip_percent)"
             )
 
-    # Derived constants, as computed in the DISCON initialisation block.
-    @property
+    # Derived constants, as computed in the DISCON initialisation block (once per parameter set: the torque law
+    # reads them at every controller step).
+    @cached_property
     def sync_gen_speed_rad_s(self) -> float:
         """VS_SySp = VS_RtGnSp / (1 + 0.01 VS_SlPc): synchronous speed of the region 2.5 induction-machine line."""
         return self.vs_rated_gen_speed_rad_s / (1.0 + 0.01 * self.vs_slip_percent)
 
-    @property
+    @cached_property
     def slope15_Nm_s(self) -> float:
         """VS_Slope15 = VS_Rgn2K VS_Rgn2Sp^2 / (VS_Rgn2Sp - VS_CtInSp)."""
         w2 = self.vs_rgn2_gen_speed_rad_s
         return self.vs_rgn2_k_Nm_per_rad2_s2 * w2 * w2 / (w2 - self.vs_cutin_gen_speed_rad_s)
 
-    @property
+    @cached_property
     def slope25_Nm_s(self) -> float:
         """VS_Slope25 = (VS_RtPwr / VS_RtGnSp) / (VS_RtGnSp - VS_SySp)."""
         wr = self.vs_rated_gen_speed_rad_s
         return (self.vs_rated_power_W / wr) / (wr - self.sync_gen_speed_rad_s)
 
-    @property
+    @cached_property
     def transition_gen_speed_rad_s(self) -> float | None:
         """VS_TrGnSp: where k w^2 meets the region 2.5 line (the smaller root of k w^2 = S25 (w - w_sync))."""
         k, s, ws = self.vs_rgn2_k_Nm_per_rad2_s2, self.slope25_Nm_s, self.sync_gen_speed_rad_s

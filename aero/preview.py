@@ -36,21 +36,49 @@ _PARTS = ("drivetrain", "controller", "rotor")
 
 
 _SCALARS = (int, float, bool, complex, str, np.generic, type(None))
-_STATE_TYPES = (np.ndarray, *_SCALARS)
+
+
+def _fixed(a: np.ndarray) -> bool:
+    """An array that cannot change in place: read-only, and so is the array it views (a constant of its class,
+    marked so where it is made). A snapshot keeps such an array by reference; it may still be replaced."""
+    if a.flags.writeable:
+        return False
+    base = a.base
+    return base is None or (isinstance(base, np.ndarray) and not base.flags.writeable)
+
+
+#: what an attribute of each type is to a snapshot: 0 structure, 1 a value, 2 an array (``isinstance`` depends on
+#: the type alone, so it is looked up once per type: a snapshot runs at every look-ahead)
+_KIND: dict[type, int] = {}
+
+
+def _kind(t: type) -> int:
+    k = 2 if issubclass(t, np.ndarray) else 1 if issubclass(t, _SCALARS) else 0
+    _KIND[t] = k
+    return k
 
 
 def _copy_state(obj) -> dict:
-    """The instance attributes that hold values (arrays, copied: they may be updated in place; scalars). Other
-    objects (the parts themselves, parameter sets, tables, the wind) are structure, not state."""
-    return {
-        k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in vars(obj).items() if isinstance(v, _STATE_TYPES)
-    }
+    """The instance attributes that hold values (arrays, copied unless fixed: they may be updated in place;
+    scalars). Other objects (the parts themselves, parameter sets, tables, the wind) are structure, not state."""
+    out = {}
+    kinds = _KIND
+    for k, v in vars(obj).items():
+        kind = kinds.get(type(v))
+        if kind is None:
+            kind = _kind(type(v))
+        if kind == 1:
+            out[k] = v
+        elif kind == 2:
+            out[k] = v if _fixed(v) else v.copy()
+    return out
 
 
 class RotorSnapshot:
     """The values held by the substructure and by its stateful parts (drivetrain, controller, BEM rotor): every
-    array and scalar attribute, arrays copied. Generic on purpose: state added to those classes later is saved
-    too. A snapshot of one rotor can be applied to another of the same configuration (a twin).
+    array and scalar attribute, arrays copied (except the read-only ones, which cannot change in place: kept by
+    reference). Generic on purpose: state added to those classes later is saved too. A snapshot of one rotor can
+    be applied to another of the same configuration (a twin).
 
     The BEM's fast kernel (``RotorBEM._fast``) holds constants (a 9 MB polar table) and per-solve scratch that
     ``prepare`` rewrites before every use, no state carried between steps: it is not copied (the bit-for-bit
@@ -75,7 +103,7 @@ class RotorSnapshot:
         for name, obj in self._objects(sub).items():
             state = self._states[name]
             if keep:
-                state = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in state.items()}
+                state = {k: (v.copy() if isinstance(v, np.ndarray) and not _fixed(v) else v) for k, v in state.items()}
             vars(obj).update(state)
         if not keep:
             self._states = None
@@ -125,6 +153,7 @@ def preview_thrust(
         return v0 + a0 * t if w == 0.0 else v0 * math.cos(w * t) + a0 / w * math.sin(w * t)
 
     out = np.empty(len(ks))
+    last = len(ks) - 1
     snap = sub.snapshot()
     try:
         done = 0  # steps run ahead so far
@@ -136,6 +165,9 @@ def preview_thrust(
                 else:
                     sub.coast(torque)
             done += 1
+            if n == last:  # the last lead's thrust is all that is left to know: its step's loads, no advance
+                out[n] = sub.loads_ahead(hub_v(done))[0]
+                break
             s = sub.step(hub_v(done))
             out[n] = s.thrust_N
             torque = s.torque_Nm

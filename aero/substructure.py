@@ -26,6 +26,7 @@ from rthm_mj.aero.drivetrain import RigidDrivetrain
 from rthm_mj.aero.operating_point import operating_point
 from rthm_mj.aero.preview import RotorSnapshot, preview_thrust
 from rthm_mj.aero.rotor_geometry import ElementPoints
+from rthm_mj.aero.step_jit import CompiledStep
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,9 @@ class AeroSubstructure:
       pitch; ``gen_torque_Nm`` reports the torque that holds the speed (aero torque / N).
     - ``initial``: an ``OperatingPoint`` (or any object with ``rotor_speed_rpm`` and ``pitch_deg``) to start from;
       default: the steady operating point at the wind's mean speed.
+    - ``compiled``: a step's numerics (element points, wind, inflow, BEM) in one compiled call where it applies
+      (``rthm_mj.aero.step_jit``: numba, a ``WindField``); the same numbers to the last bit as ``False``, the
+      Python path around the compiled BEM that the tests compare it with.
     """
 
     def __init__(
@@ -68,6 +72,7 @@ class AeroSubstructure:
         fixed_rpm: float | None = None,
         initial=None,
         azimuth0_rad: float = 0.0,
+        compiled: bool = True,
     ):
         if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and 0.0 < dt_s <= 1.0):
             raise ValueError(f"dt_s must be in (0, 1] s (full scale), got {dt_s}")
@@ -95,9 +100,11 @@ class AeroSubstructure:
         n = self.rotor._r.size
         self._u = np.empty(n)
         self._psi_offsets = self.rotor.blade_azimuths(0.0).copy()
+        self._psi_offsets.flags.writeable = False  # a constant (a snapshot keeps it by reference)
         self._points = ElementPoints(turbine, self.rotor._r)
         uvw_at = getattr(wind, "uvw_at", None)
         self._uvw_at = uvw_at if callable(uvw_at) else None
+        self._use_compiled = bool(compiled)
         self.reset()
 
     @property
@@ -119,6 +126,8 @@ class AeroSubstructure:
         self.last_torque_Nm = math.nan  # no step yet
         self._gather = None  # ((time, azimuth), y, (u, v, w) at the elements) of the last wind gather
         self.rotor.reset_warm_start()
+        # the compiled step (None where it does not apply), built here: a rotor or wind replaced before a reset
+        self._compiled = CompiledStep.build(self._points, self.wind, self.rotor) if self._use_compiled else None
         psi = self._psi_offsets + self.drivetrain.azimuth_rad
         sin_psi, cos_psi = np.sin(psi), np.cos(psi)
         vx, vy = self._inflow(0.0, omega0, sin_psi, cos_psi)
@@ -160,11 +169,16 @@ class AeroSubstructure:
             raise ValueError(f"the wind's v and w must be finite with shape {y.shape} at t = {self.time_s:.6g} s")
         return self._points.inflow(self._u, v, w, omega, sin_psi, cos_psi)
 
-    def step(self, hub_velocity_mps: float) -> AeroSample:
-        """Advance one step with the tower-top fore-aft velocity ``hub_velocity_mps`` (m/s, full scale, downwind +)."""
+    @staticmethod
+    def _hub_velocity(hub_velocity_mps) -> float:
         v_hub = float(hub_velocity_mps)
         if not math.isfinite(v_hub) or abs(v_hub) > 50.0:
             raise ValueError(f"hub_velocity_mps must be finite and within +-50 m/s, got {hub_velocity_mps}")
+        return v_hub
+
+    def step(self, hub_velocity_mps: float) -> AeroSample:
+        """Advance one step with the tower-top fore-aft velocity ``hub_velocity_mps`` (m/s, full scale, downwind +)."""
+        v_hub = self._hub_velocity(hub_velocity_mps)
         omega = self.drivetrain.omega_rad_s
         pitch = self.controller.pitch_rad
         thrust, torque = self._loads_now(v_hub, omega, pitch)
@@ -187,9 +201,23 @@ class AeroSubstructure:
         """Rotor thrust and torque at ``time_s`` in the present state, hub moving at ``v_hub`` (BEM, warm)."""
         psi = self._psi_offsets + self.drivetrain.azimuth_rad
         sin_psi, cos_psi = np.sin(psi), np.cos(psi)
+        cs, rotor = self._compiled, self.rotor
+        if cs is not None and cs.rotor is rotor and cs.wind is self.wind and rotor.phi is not None:
+            out = cs.loads(self.time_s, v_hub, omega, pitch, sin_psi, cos_psi)
+            if out is not None:
+                return out
+            # not the plain case (a point outside the field, a reversed inflow, a secant that needs the bracketed
+            # solve): the path below names the error or solves it, as without the compiled step
         vx, vy = self._inflow(v_hub, omega, sin_psi, cos_psi)
-        thrust, torque, _, _, _ = self.rotor.loads(vx, vy, pitch, warm=True)
+        thrust, torque, _, _, _ = rotor.loads(vx, vy, pitch, warm=True)
         return thrust, torque
+
+    def loads_ahead(self, hub_velocity_mps: float) -> tuple[float, float]:
+        """(thrust N, torque N m) that ``step(hub_velocity_mps)`` would return now, without the step's advance of
+        the controller, drivetrain and clock; the BEM's warm start does move on (the look-ahead's last lead,
+        inside a snapshot: ``rthm_mj.aero.preview``)."""
+        v_hub = self._hub_velocity(hub_velocity_mps)
+        return self._loads_now(v_hub, self.drivetrain.omega_rad_s, self.controller.pitch_rad)
 
     def _advance(self, omega: float, torque: float) -> float:
         """Controller and drivetrain over one step under the aerodynamic ``torque``; returns the generator torque."""

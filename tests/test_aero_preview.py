@@ -45,6 +45,7 @@ def test_preview_leaves_the_rotor_bit_for_bit_unchanged(turbine, field, kind):
         sa, sb = a.step(_hub_v(i)), b.step(_hub_v(i))
         assert sa == sb  # every field, exactly
         a.preview([3], _hub_v(i), 0.4)
+        a.preview([1], _hub_v(i), 0.2)  # the last lead's loads only, no step: the warm start still put back
         a.preview([1, 2, 4], _hub_v(i), -0.3, exact=True)
     assert a.drivetrain.omega_rad_s == b.drivetrain.omega_rad_s
     assert a.controller.int_speed_err == b.controller.int_speed_err
@@ -64,6 +65,31 @@ def test_exact_preview_is_the_thrust_of_a_twin_advanced_for_real(turbine, field,
     real = [twin.step(v0 + acc * k * DT).thrust_N for k in range(1, 6)]
     # the same code on the same state: equal to the last bit
     assert list(pv) == [real[k - 1] for k in leads]
+
+
+def test_a_snapshot_saves_state_added_later_and_copies_what_can_change_in_place(turbine, field):
+    """Generic: an attribute added to a part is saved too; an array is copied unless it cannot change in place
+    (read-only, and so is what it views: kept by reference, e.g. the BEM's constants)."""
+    a = AeroSubstructure(turbine, field, DT)
+    a.step(0.0)
+    base = np.zeros(3)
+    view = base[:]
+    view.flags.writeable = False  # read-only, but its base is not: it can still change
+    a.controller.extra_state = 1.5
+    a.drivetrain.extra_array = np.ones(2)
+    a.rotor.extra_view = view
+    snap = a.snapshot()
+    kept = snap._states["rotor"]
+    assert kept["_chord"] is a.rotor._chord and kept["_twist"] is a.rotor._twist  # by reference
+    assert kept["phi"] is not a.rotor.phi and np.array_equal(kept["phi"], a.rotor.phi)  # the warm start: a copy
+    a.controller.extra_state = -1.0
+    a.drivetrain.extra_array[:] = 7.0
+    base[:] = 9.0
+    a.restore(snap)
+    assert a.controller.extra_state == 1.5
+    assert a.drivetrain.extra_array.tolist() == [1.0, 1.0]
+    assert a.rotor.extra_view.tolist() == [0.0, 0.0, 0.0]
+    assert not a.rotor._chord.flags.writeable and a.rotor._chord.base is None
 
 
 def test_twin_from_a_snapshot_steps_like_the_original(turbine, field):

@@ -209,7 +209,9 @@ def test_turbulent_time_series_matches_reference_every_step(turbine, mean, ti, s
     from rthm_mj.aero.wind import kaimal_field
 
     wind = kaimal_field(mean, ti, math.ceil(steps * DT / 0.05 + 10) * 0.05, 0.05, seed=7)
-    sub = AeroSubstructure(turbine, wind, DT)
+    # the step's Python path, which hands its inflow to RotorBEM.loads (recorded below); the compiled step gives
+    # the same numbers (tests/test_aero_step_jit.py)
+    sub = AeroSubstructure(turbine, wind, DT, compiled=False)
     rec = []
     inner = sub.rotor.loads
 
@@ -225,6 +227,7 @@ def test_turbulent_time_series_matches_reference_every_step(turbine, mean, ti, s
     assert sub.rotor.n_secant_fallbacks == 0
     # measured ~4.9 per step at 11.4 m/s (benchmarks/bench_aero_step.py); the old Illinois path needed ~8.4
     assert (sub.rotor.n_residual_evals - evals0) / steps < 6.5
+    assert len(rec) == steps
     ref_rotor = RotorBEM(turbine)
     for vx, vy, pitch, thrust, torque in rec:
         theta = ref_rotor._twist + pitch

@@ -307,12 +307,12 @@ class JitKernel:
         self.fk = fk
         n_all = rotor._r.size
         self.live = np.ascontiguousarray(fk.live, dtype=np.int64)
-        self.fixed = np.ascontiguousarray(rotor._fixed_idx, dtype=np.int64)
+        self.fixed = np.array(rotor._fixed_idx, dtype=np.int64)  # copies: the rotor's own are read-only
         neg_c = fk.neg_c if fk.neg_c.shape[0] else np.zeros((1, fk.live.size))
         self.neg_c = np.ascontiguousarray(neg_c)
         self.n_loss = int(fk.neg_c.shape[0])
         self.off = np.ascontiguousarray(fk.off, dtype=np.int64)
-        self.off_all = np.ascontiguousarray(rotor._offsets, dtype=np.int64)
+        self.off_all = np.array(rotor._offsets, dtype=np.int64)
         self.table = np.ascontiguousarray(fk.table)
         self.consts = (
             self.live,
@@ -328,11 +328,11 @@ class JitKernel:
             self.table,
             bool(fk.tan_ind),
             np.ascontiguousarray(fk.chord),
-            np.ascontiguousarray(rotor._chord),
+            np.array(rotor._chord),
             np.ascontiguousarray(fk.w_thrust),
             np.ascontiguousarray(fk.w_torque),
-            np.ascontiguousarray(rotor._w_thrust),
-            np.ascontiguousarray(rotor._w_torque),
+            np.array(rotor._w_thrust),
+            np.array(rotor._w_torque),
             float(fk.rho),
         )
         self._empty_slope = np.zeros(self.live.size)

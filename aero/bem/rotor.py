@@ -33,6 +33,13 @@ class RotorLoads:
     pitch_deg: float
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """``a`` read-only, owning its data (a view's base could still change it)."""
+    a = np.array(a) if a.base is not None else a
+    a.flags.writeable = False
+    return a
+
+
 class RotorBEM:
     """The BEM of one rotor, vectorised over ``n_sets`` rotor positions x blades x nodes.
 
@@ -114,6 +121,12 @@ class RotorBEM:
             self._fast = FastKernel(self, t)
             if kernel == "numba" or (kernel == "auto" and jit.available()):
                 self._jit = jit.JitKernel(self, self._fast)
+        # the per-element constants are read-only: nothing changes them in place, and a snapshot of the rotor's
+        # state (``rthm_mj.aero.preview``) then keeps them by reference instead of copying them at every look-ahead
+        for name in ("r", "_r", "_chord", "_twist", "_sigma_p", "_offsets", "_live", "_fixed", "_fixed_idx"):
+            setattr(self, name, _read_only(getattr(self, name)))
+        for name in ("_tip_c", "_hub_c", "_w_thrust", "_w_torque"):
+            setattr(self, name, _read_only(getattr(self, name)))
 
     def reset_warm_start(self) -> None:
         """Forget the previous solves (the next solve searches Ning's brackets from scratch)."""

@@ -1,0 +1,227 @@
+"""The rotor step's numerics in one compiled call (numba, ``rthm_mj.aero.compiled``): where every element is
+(``ElementPoints.at``), the wind there (``WindField.uvw_at``'s compiled gather, each element at its own advected
+data time), its inflow relative to the moving hub (``ElementPoints.inflow``), the pitch added to the twist, and
+the warm BEM solve with the loads summed to thrust and torque (``bem.jit``'s warm step, called as it is).
+
+The same arithmetic in the same order as the path it replaces, element by element (that path's numpy lines are
+quoted beside each formula below), so the numbers are the same to the last bit (``tests/test_aero_step_jit.py``
+holds it); what it saves is the ~40 Python and numpy calls on 57-element arrays around the compiled BEM, a third
+of a step. The sines and cosines of the element azimuths stay numpy's (``AeroSubstructure._loads_now``): numpy's
+SIMD sin/cos need not round as the C library's that compiled code calls.
+
+Where anything is not the plain case (a point outside the grid or the record, a live element without windmill
+inflow, a previous root outside Ning's first interval, a secant that does not converge), the kernel returns no
+result and the substructure's own path runs instead: it names the error or runs the bracketed solve, and counts
+what it counts, as without the compiled step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rthm_mj.aero.bem import jit, solver
+from rthm_mj.aero.bem.residual import PHI_EPS
+from rthm_mj.aero.compiled import available, njit, sources_digest
+from rthm_mj.aero.wind import gather
+
+#: the kernel's status where a point is outside the wind's grid or record (the numpy path then names it)
+NOT_PLAIN = -10
+
+_warm_step = jit._warm_step
+_gather_x3 = gather.gather_x3
+
+
+def _make_step_loads(callees: str):
+    """``_step_loads`` as a closure over ``callees``, the digest of the files whose kernels it calls (in numba's
+    cache key: ``rthm_mj.aero.compiled``)."""
+
+    def _step_loads(
+        sin_psi,
+        cos_psi,
+        t,
+        v_hub,
+        omega,
+        pitch,
+        geo,
+        coef,
+        u,
+        v,
+        w,
+        offset,
+        mean,
+        dt,
+        periodic,
+        y0,
+        dy,
+        z0,
+        dz,
+        ny,
+        nz,
+        tol,
+        phi_prev,
+        slope_prev,
+        has_slope,
+        bem,
+        maxit,
+        pts,
+        uvw,
+        flow,
+        phi_out,
+        phi_state_out,
+        fn_out,
+        ft_out,
+        slope_out,
+    ):
+        """(status, passes, thrust, torque) of one step: status 1 solved (``bem.jit._warm_step``'s outputs filled),
+        ``NOT_PLAIN``, or the warm step's own 0 / -1. ``geo`` rows: x0, x_cos, y_sin, z0, z_cos, omega r cos(precone),
+        twist; ``coef``: the five n and two e_t coefficients of ``ElementPoints``; ``pts`` (3, n) and ``uvw`` (3, n)
+        scratch for the points and the wind, ``flow`` (3, n) for vx, vy, theta."""
+        _ = callees  # a closure cell: numba's cache key holds it
+        n = sin_psi.size
+        x, y, z = pts[0], pts[1], pts[2]
+        x0, x_cos, y_sin, z0e, z_cos, omega_r, twist = geo[0], geo[1], geo[2], geo[3], geo[4], geo[5], geo[6]
+        for i in range(n):
+            x[i] = x_cos[i] * cos_psi[i] + x0[i]  # x = _x_cos * cos_psi; x += _x0
+            y[i] = y_sin[i] * sin_psi[i]  # y = _y_sin * sin_psi
+            z[i] = z_cos[i] * cos_psi[i] + z0e[i]  # z = _z_cos * cos_psi; z += _z0
+        if _gather_x3(u, v, w, t, offset, mean, dt, periodic, x, y, z, y0, dy, z0, dz, ny, nz, tol, uvw) != -1:
+            return NOT_PLAIN, 0, 0.0, 0.0
+        n0, n_cos, n_y, n_z0, n_zcos, st, ct = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
+        vx, vy, theta = flow[0], flow[1], flow[2]
+        # a WindField's samples are finite (its data is, checked when it is made and read-only; the weights are
+        # bounded), so the substructure's check of the wind for non-finite values has nothing to find here
+        for i in range(n):
+            uu, vv, ww = uvw[0, i], uvw[1, i], uvw[2, i]
+            ur = uu - v_hub  # np.subtract(u, v_hub, out=_u)
+            s, c = sin_psi[i], cos_psi[i]
+            # vx = (n0 + n_cos cos_psi) u; vx += (n_y sin_psi) v; vx += (n_z0 + n_zcos cos_psi) w
+            vx[i] = ((n0 + n_cos * c) * ur + (n_y * s) * vv) + (n_z0 + n_zcos * c) * ww
+            # vy = (st u + ct w) sin_psi; vy += cos_psi v; vy += omega omega_r
+            vy[i] = ((st * ur + ct * ww) * s + c * vv) + omega * omega_r[i]
+            theta[i] = twist[i] + pitch  # RotorBEM.loads: theta = _twist + pitch
+        (live, fixed, n_loss, neg_c, sig4, kf, inv_step, n_cells, off, off_all, table, tan_ind) = bem[:12]
+        (chord, chord_all, w_thrust, w_torque, w_thrust_all, w_torque_all, rho) = bem[12:]
+        return _warm_step(
+            vx,
+            vy,
+            theta,
+            phi_prev,
+            slope_prev,
+            has_slope,
+            live,
+            fixed,
+            n_loss,
+            neg_c,
+            sig4,
+            kf,
+            inv_step,
+            n_cells,
+            off,
+            off_all,
+            table,
+            tan_ind,
+            chord,
+            chord_all,
+            w_thrust,
+            w_torque,
+            w_thrust_all,
+            w_torque_all,
+            rho,
+            PHI_EPS,
+            maxit,
+            phi_out,
+            phi_state_out,
+            fn_out,
+            ft_out,
+            slope_out,
+        )
+
+    return _step_loads
+
+
+step_loads = njit(_make_step_loads(sources_digest(jit, gather))) if available() else None
+
+
+class CompiledStep:
+    """The compiled step of one substructure's rotor in one wind field; ``build`` says whether it applies."""
+
+    def __init__(self, points, wind, rotor):
+        self.wind = wind
+        self.rotor = rotor
+        k = rotor._jit
+        n = rotor._r.size
+        self.geo = np.ascontiguousarray(
+            np.stack(
+                [points._x0, points._x_cos, points._y_sin, points._z0, points._z_cos, points._omega_r, rotor._twist]
+            )
+        )
+        self.coef = np.array([*points._n, *points._t], dtype=float)
+        self.wind_args = (
+            *wind._uvw_flat,
+            float(wind.time_offset_s),
+            float(wind.mean_mps),
+            float(wind.dt_s),
+            bool(wind.periodic),
+            *wind._grid_args,
+        )
+        self.bem = k.consts
+        self._empty_slope = k._empty_slope
+        self.pts = np.empty((3, n))
+        self.uvw = np.empty((3, n))
+        self.flow = np.empty((3, n))  # vx, vy, theta of the last call
+        self.phi = np.empty(n)
+        self.fn = np.empty(n)
+        self.ft = np.empty(n)
+        self.n_live = k.live.size
+
+    @classmethod
+    def build(cls, points, wind, rotor):
+        """The compiled step, or None where it does not apply: numba off or missing, a rotor without the compiled
+        warm step (``RotorBEM(kernel="numpy")``, a non-uniform polar table), or a wind that is not a plain
+        ``WindField`` (``uvw_at`` overridden, or a steady or step wind: their own ``u_at`` runs)."""
+        from rthm_mj.aero.wind.field import WindField
+
+        if step_loads is None or rotor._jit is None or rotor.n_sets != 1:
+            return None
+        if not isinstance(wind, WindField) or type(wind).uvw_at is not WindField.uvw_at:
+            return None
+        return cls(points, wind, rotor)
+
+    def loads(self, t, v_hub, omega, pitch, sin_psi, cos_psi):
+        """(thrust N, torque N m) at time ``t`` with the rotor's warm start updated as ``RotorBEM.loads`` does
+        (its phi, slope and evaluation count), or None where the plain case does not hold (nothing changed)."""
+        rotor = self.rotor
+        slope_prev = rotor._slope
+        has = slope_prev is not None
+        phi_state = np.empty(self.phi.size)
+        slope = np.empty(self.n_live)
+        status, passes, thrust, torque = step_loads(
+            sin_psi,
+            cos_psi,
+            t,
+            v_hub,
+            omega,
+            pitch,
+            self.geo,
+            self.coef,
+            *self.wind_args,
+            rotor.phi,
+            slope_prev if has else self._empty_slope,
+            has,
+            self.bem,
+            solver.SECANT_MAXIT,
+            self.pts,
+            self.uvw,
+            self.flow,
+            self.phi,
+            phi_state,
+            self.fn,
+            self.ft,
+            slope,
+        )
+        if status != 1:
+            return None
+        rotor.n_residual_evals += passes
+        rotor.phi = phi_state
+        rotor._slope = slope
+        return thrust, torque
