@@ -34,18 +34,19 @@ def available() -> bool:
     return numba is not None
 
 
-def njit(fn=None, *, fastmath: bool = False):
+def njit(fn=None, *, fastmath: bool = False, **options):
     """``fn`` compiled (nopython, no GIL, cached on disk where a cache directory is writable); ``fn`` itself
     without numba. ``fastmath``: let the compiler reassociate sums (vectorised reductions; results then differ
-    from the numpy path by round-off, which the kernel's test bounds). ``@njit`` or ``@njit(fastmath=True)``."""
+    from the numpy path by round-off, which the kernel's test bounds). ``options``: other numba options (e.g.
+    ``error_model="numpy"``: x / 0 is inf, as numpy, not an exception). ``@njit`` or ``@njit(fastmath=True)``."""
     if fn is None:
-        return lambda f: njit(f, fastmath=fastmath)
+        return lambda f: njit(f, fastmath=fastmath, **options)
     if numba is None:
         return fn
     try:
-        return numba.njit(cache=True, nogil=True, fastmath=fastmath)(fn)
+        return numba.njit(cache=True, nogil=True, fastmath=fastmath, **options)(fn)
     except RuntimeError:  # "cannot cache function ...: no locator available": no writable cache directory
-        return numba.njit(cache=False, nogil=True, fastmath=fastmath)(fn)
+        return numba.njit(cache=False, nogil=True, fastmath=fastmath, **options)(fn)
 
 
 def sources_digest(*modules) -> str:

@@ -105,6 +105,51 @@ def test_compiled_step_declines_where_the_fast_path_does_not_apply(turbine, infl
     assert tb == pytest.approx(ta, rel=REL) and b.n_secant_fallbacks == 0
 
 
+def _numpy_rounds_as_libm() -> bool:
+    """Whether numpy's sin, cos, exp and arccos round as the C library's (which compiled code calls) here: true
+    of numpy's scalar loops; SIMD ones (e.g. SVML on AVX-512) may differ in the last bit."""
+    x = np.random.default_rng(0).uniform(-40.0, 3.0, 20000)
+    y = np.random.default_rng(1).uniform(0.0, 1.0, 20000)
+    pairs = ((np.sin, math.sin, x), (np.cos, math.cos, x), (np.exp, math.exp, x), (np.arccos, math.acos, y))
+    return all(np.array_equal(f(v), [g(t) for t in v]) for f, g, v in pairs)
+
+
+@needs_numba
+def test_compiled_bracketed_solve_equals_the_numpy_one(turbine, inflow_series, monkeypatch):
+    """The bracketed solve (where the warm secant does not apply): cold, warm about the previous roots, and warm
+    from roots outside Ning's first interval (the full search of the other two): the same roots, slopes and
+    evaluation counts as numpy's, to the last bit where numpy's sin/cos/exp/arccos round as the C library's."""
+    from rthm_mj.aero.bem import bracket_jit
+
+    a, b = RotorBEM(turbine, kernel="numba"), RotorBEM(turbine, kernel="numba")
+    exact = _numpy_rounds_as_libm()
+    stale = np.zeros(a._r.size)
+    stale[[3, 20, 40]] = (-0.3, 2.0, -1e-5)
+    calls = []
+    inner = bracket_jit.bracketed
+    monkeypatch.setattr(bracket_jit, "bracketed", lambda *args: calls.append(1) or inner(*args))
+    prev = None
+    for i, (vx, vy, pitch) in enumerate(inflow_series[::10]):
+        theta = a._twist + pitch
+        for warm_phi in (None, prev, None if prev is None else prev + stale):
+            for r in (a, b):
+                r.phi = None if warm_phi is None else warm_phi.copy()
+                r.n_residual_evals = 0
+            n = len(calls)
+            pa = a._solve_bracketed(vx, vy, theta, warm=warm_phi is not None)
+            assert len(calls) == n + 1  # the compiled solve ran and gave the roots
+            monkeypatch.setattr(bracket_jit, "bracketed", None)  # b: the numpy path
+            pb = b._solve_bracketed(vx, vy, theta, warm=warm_phi is not None)
+            monkeypatch.setattr(bracket_jit, "bracketed", lambda *args: calls.append(1) or inner(*args))
+            assert a.n_residual_evals == b.n_residual_evals > 2, i
+            if exact:
+                np.testing.assert_array_equal(pa, pb)
+                np.testing.assert_array_equal(a._slope, b._slope)
+            else:  # the accepted roots agree to the bracket width
+                np.testing.assert_allclose(pa, pb, rtol=0, atol=1e-10)
+        prev = pa
+
+
 @needs_numba
 def test_numba_is_installed_and_used(turbine):
     """numba is a dependency: without RTHM_MJ_NUMBA=0 the compiled kernels run (the default rotor picks them)."""

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rthm_mj.aero.bem import jit, solver
+from rthm_mj.aero.bem import bracket_jit, jit, solver
 from rthm_mj.aero.bem.fast import FastKernel
 from rthm_mj.aero.bem.residual import inflow_residual
 from rthm_mj.aero.polar_table import PolarTable
@@ -234,11 +234,14 @@ class RotorBEM:
         sel = (lambda x: x) if idx is None else (lambda x: x[idx])
         vxa, vya, tha = sel(vx), sel(vy), sel(theta)
         c = (sel(self._sigma_p), sel(self._tip_c), sel(self._hub_c), sel(self._offsets))
-        if warm and self.phi is not None and self.phi.shape == phi.shape:
-            lo, hi, flo, fhi = solver.warm_brackets(self._resid, sel(self.phi), vxa, vya, tha, c)
-        else:
-            lo, hi, flo, fhi = solver.cold_brackets(self._resid, vxa, vya, tha, c)
-        root = solver.illinois(self._resid, lo, hi, flo, fhi, vxa, vya, tha, c)
+        warm = warm and self.phi is not None and self.phi.shape == phi.shape
+        root = self._bracketed_compiled(warm, sel(self.phi) if warm else None, vxa, vya, tha, c)
+        if root is None:  # numpy (the reference), or the compiled solve found no bracket: numpy raises its error
+            if warm:
+                lo, hi, flo, fhi = solver.warm_brackets(self._resid, sel(self.phi), vxa, vya, tha, c)
+            else:
+                lo, hi, flo, fhi = solver.cold_brackets(self._resid, vxa, vya, tha, c)
+            root = solver.illinois(self._resid, lo, hi, flo, fhi, vxa, vya, tha, c)
         if idx is None:
             phi = root
         else:
@@ -246,6 +249,33 @@ class RotorBEM:
         self.phi = phi
         self._slope = self._root_slope(vx, vy, theta, phi)
         return phi
+
+    def _bracketed_compiled(self, warm, p0, vx, vy, theta, c):
+        """The roots of ``_solve_bracketed``'s brackets and Illinois iteration by the compiled solve
+        (``bracket_jit``: the same numbers), counted as ``_resid`` counts; None where it does not run (the numpy
+        kernel, no numba) or does not converge."""
+        if self._jit is None or bracket_jit.bracketed is None:
+            return None
+        root = np.empty(vx.size)
+        tab = self.table
+        z = np.empty(0)
+        status, calls = bracket_jit.bracketed(
+            warm,
+            z if p0 is None else p0,
+            vx,
+            vy,
+            theta,
+            *c,
+            tab.table,
+            tab.inv_step,
+            tab.n_cells,
+            self._opts["tan_ind"],
+            root,
+        )
+        if status != 1:
+            return None
+        self.n_residual_evals += calls
+        return root
 
     def _root_slope(self, vx, vy, theta, phi):
         """d(residual)/d(phi) at the roots by a forward difference, for the next warm secant's first (Newton)
