@@ -23,6 +23,7 @@ from rthm_mj.aero.bem import jit, solver
 from rthm_mj.aero.bem.residual import PHI_EPS
 from rthm_mj.aero.compiled import available, njit, sources_digest
 from rthm_mj.aero.wind import gather
+from rthm_mj.aero.wind.field import WindField
 
 #: the kernel's status where a point is outside the wind's grid or record (the numpy path then names it)
 NOT_PLAIN = -10
@@ -179,8 +180,6 @@ class CompiledStep:
         """The compiled step, or None where it does not apply: numba off or missing, a rotor without the compiled
         warm step (``RotorBEM(kernel="numpy")``, a non-uniform polar table), or a wind that is not a plain
         ``WindField`` (``uvw_at`` overridden, or a steady or step wind: their own ``u_at`` runs)."""
-        from rthm_mj.aero.wind.field import WindField
-
         if step_loads is None or rotor._jit is None or rotor.n_sets != 1:
             return None
         if not isinstance(wind, WindField) or type(wind).uvw_at is not WindField.uvw_at:
