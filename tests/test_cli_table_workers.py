@@ -15,4 +15,6 @@ def test_given_workers_are_kept():
 def test_default_is_the_affinity_capped_by_the_load_cases():
     cpus = len(os.sched_getaffinity(0))
     assert default_workers(None, 5) == min(cpus, 5)
-    assert default_workers(None, 1) == 1  # one load case: one process, whatever the CPUs
+    assert default_workers(None, 1) == 1  # one load case of one test: one process, whatever the CPUs
+    # one load case of three compensators: its tests run side by side after its reference (table task graph)
+    assert default_workers(None, 1, 3) == min(cpus, 3)

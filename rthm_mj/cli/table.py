@@ -50,14 +50,15 @@ def write_load_case(lc: int, results: dict, out) -> None:
     write_comparison_figures(results, out / f"LC{lc}")
 
 
-def default_workers(asked: int | None, n_load_cases: int) -> int:
-    """The --workers given, else the CPUs this process may use (its affinity), at most one per load case."""
+def default_workers(asked: int | None, n_load_cases: int, n_compensators: int = 1) -> int:
+    """The --workers given, else the CPUs this process may use (its affinity), at most one per test that can run
+    at once (the table's task graph runs a load case's tests side by side once its reference is done)."""
     if asked is not None:
         return asked
     import os
 
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return max(1, min(cpus, n_load_cases))
+    return max(1, min(cpus, n_load_cases * max(1, n_compensators)))
 
 
 def run(args) -> int:
@@ -68,7 +69,7 @@ def run(args) -> int:
     from rthm_mj.errors import computing
     from rthm_mj.exitcodes import code_for_status, worst
     from rthm_mj.loadcases import TABLE5, load_case
-    from rthm_mj.table import compute_table, format_table
+    from rthm_mj.table import STRATEGIES, compute_table, format_table
     from rthm_mj.virtual_test import check_duration_for_metrics, check_kaimal_duration
 
     check_output_dir(args.out)
@@ -82,7 +83,7 @@ def run(args) -> int:
             args.lc,
             args.out,
             progress=lambda msg: print(msg, file=sys.stderr),
-            workers=default_workers(args.workers, len(args.lc or TABLE5)),
+            workers=default_workers(args.workers, len(args.lc or TABLE5), len(STRATEGIES)),
             write=write_load_case,
         )
     rc = worst(code_for_status(s["status"]) for by_comp in rows.values() for s in by_comp.values())
