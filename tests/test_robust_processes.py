@@ -116,7 +116,16 @@ def test_a_signal_cancels_pending_runs_and_ends_the_workers(tmp_path, sig):
         PIDS_ENV: str(pids),
         "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
     }
-    proc = subprocess.Popen(_sweep_cmd(out, 8), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # SIGINT at its default in the sweep even where this suite runs as a background job (which starts with SIGINT
+    # ignored, and Python then keeps it ignored: POSIX's convention for background jobs, which rthm respects)
+    proc = subprocess.Popen(
+        _sweep_cmd(out, 8),
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     try:
         deadline = time.monotonic() + 120
         while not list((out / "runs").glob("*/run.json")) if (out / "runs").is_dir() else True:
