@@ -111,7 +111,6 @@ class LinearReferenceTower:
         self._s = np.zeros(self.A.shape[0])
         self._f = self._f0
         self._time = self._time0
-        self._y = self.y_eq.copy()
         self._sensors = sample
         self._bodies = self._phys.body_positions()
 
@@ -135,7 +134,6 @@ class LinearReferenceTower:
         for _ in range(self._n_substeps):  # MuJoCo's clock: one addition per physics step (the same floats)
             t += self._dt_physics
         self._time = t
-        self._y = y
         self._bodies = y[_N_SENSORS:].reshape(-1, 3)
         self._sensors = Sensors(t, self._f, float(y[0]), float(y[1]), float(y[2]), float(y[3]))
 

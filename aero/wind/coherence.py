@@ -99,13 +99,13 @@ def correlated_unit_phasors(
             idx = active[start : start + chunk]
             coh_u = iec_coherence(freqs_hz[idx, None], dist_unique_m[None, :], mean_mps, coherence_scale_m)
             # compiled (veers_kernels): straight from the table of distinct distances, no (k, P, P) stack
-            fast = (veers_kernels.cholesky_times if exact else veers_kernels.first_order)(coh_u, dist_index, out[idx])
+            kernel = veers_kernels.cholesky_times if exact else veers_kernels.first_order
+            fast = kernel(coh_u, dist_index, out[idx])
             if fast is not None:
-                if exact:
-                    fast, bad = fast
-                    if bad >= 0:
-                        raise ValueError(NOT_POSITIVE_DEFINITE)
-                out[idx] = fast
+                values, bad = fast
+                if bad >= 0:
+                    raise ValueError(NOT_POSITIVE_DEFINITE)
+                out[idx] = values
                 continue
             mats = coh_u[:, dist_index]  # (k, P, P)
             # Real matmuls on (cos, sin): L is real, and a complex matmul would first copy L to complex.

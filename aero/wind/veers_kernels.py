@@ -86,9 +86,9 @@ def cholesky_times(coh: np.ndarray, key: np.ndarray, z: np.ndarray) -> tuple[np.
     return _apply(_cholesky_times_c, coh, key, z)
 
 
-def first_order(coh: np.ndarray, key: np.ndarray, z: np.ndarray) -> np.ndarray | None:
-    """(I + strict_lower(C_f)) z_f for each row f of ``z`` (notation of ``cholesky_times``); None without
-    numba."""
+def first_order(coh: np.ndarray, key: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, int] | None:
+    """((I + strict_lower(C_f)) z_f for each row f of ``z``, -1) in the notation of ``cholesky_times`` (the
+    first-order factor needs no positive definiteness); None without numba."""
     if _first_order_c is None:
         return None
-    return _apply(_first_order_c, coh, key, z)[0]
+    return _apply(_first_order_c, coh, key, z)
