@@ -46,11 +46,10 @@ def _priorities(tasks: list[Task]) -> dict:
     for t in tasks:
         for d in t.deps:
             users[d].append(t.key)
-    by_key = {t.key: t for t in tasks}
     level: dict = {}
     for t in reversed(tasks):  # dependants come after their inputs in a topological order
         level[t.key] = t.cost + max((level[u] for u in users[t.key]), default=0.0)
-    return {k: level[k] for k in by_key}
+    return level
 
 
 def _check(tasks: list[Task]) -> None:
