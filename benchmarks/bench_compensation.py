@@ -17,10 +17,10 @@ def _fmt(name: str, row: dict) -> str:
 
 def _cost_line(c: dict) -> str:
     us = ", ".join(f"{k} {v:.0f}" for k, v in c.items())
+    to_ls, to_iv = c["preview-inverse"] / c["adaptive"], c["preview-inverse"] / c["adaptive-iv"]
     return (
-        f"cost per exchange (median of interleaved runs, us, one process): {us}; preview-inverse / adaptive "
-        f"(least squares, the default before issue 9) {c['preview-inverse'] / c['adaptive']:.2f}, / adaptive-iv "
-        f"{c['preview-inverse'] / c['adaptive-iv']:.2f}"
+        f"cost per exchange (lower quartile, least of 3 interleaved runs, us, one process): {us}; "
+        f"preview-inverse / adaptive (least squares, the default before issue 9) {to_ls:.2f}, / adaptive-iv {to_iv:.2f}"
     )
 
 

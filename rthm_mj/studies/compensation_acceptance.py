@@ -155,11 +155,15 @@ COST_ROWS = {
 }
 
 
-def cost_rows(lc: int = 2, rows=tuple(COST_ROWS), duration_full_s: float = 120.0, repeats: int = 2) -> dict:
-    """Median compute time per exchange of the test loop (us) of each of ``rows`` (``COST_ROWS``), in one
-    process, the runs interleaved ``repeats`` times (row 1, row 2, ..., row 1, ...) and the median of their
-    medians kept, so that a change of the machine's load during the call falls on every row alike (ratios only
-    mean something within one call)."""
+def cost_rows(lc: int = 2, rows=tuple(COST_ROWS), duration_full_s: float = 120.0, repeats: int = 3) -> dict:
+    """Compute time per exchange of the test loop (us) of each of ``rows`` (``COST_ROWS``), in one process: the
+    runs interleaved ``repeats`` times (row 1, row 2, ..., row 1, ...), each run's lower quartile of its exchanges
+    taken, and the least of a row's quartiles kept. A shared machine only ever adds time (another process on the
+    core, the hypervisor): within one process the same run's median moved 319-450 us on this project's 2-core VM
+    while its lower quartile moved ~10 %, and a two-repeat mean of medians once read preview/adaptive 1.54x on CI
+    where undisturbed runs give 1.0-1.2x. Every exchange of these compensators does the same work (the preview
+    looks ahead on every exchange), so the lower quartile is the undisturbed cost, not a lucky subset. Ratios only
+    mean something within one call."""
     cfg = load_case(lc, duration_full_s=duration_full_s)
     wind = make_wind(cfg)
     ref = run_reference(cfg, wind)
@@ -168,5 +172,5 @@ def cost_rows(lc: int = 2, rows=tuple(COST_ROWS), duration_full_s: float = 120.0
         for key in rows:
             comp, params = COST_ROWS[key]
             r = run_test(cfg.replace(compensator=comp, compensator_params=params), wind=wind, reference=ref)
-            seen[key].append(float(np.median(r.test["StepWall_[s]"]) * 1e6))
-    return {k: float(np.median(v)) for k, v in seen.items()}
+            seen[key].append(float(np.percentile(r.test["StepWall_[s]"], 25.0) * 1e6))
+    return {k: float(min(v)) for k, v in seen.items()}
