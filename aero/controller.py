@@ -128,6 +128,9 @@ class BaselineController:
     control": the pitch stays at the steady operating value for the mean wind, the torque law still runs).
     """
 
+    #: what a step changes (``rthm_mj.aero.preview.RotorSnapshot``)
+    SNAPSHOT_STATE = ("gen_speed_filt_rad_s", "pitch_rad", "int_speed_err", "gen_torque_Nm")
+
     def __init__(self, params: ControllerParams, dt_s: float, *, pitch_control: bool = True):
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError(f"controller dt_s must be > 0, got {dt_s}")

@@ -40,6 +40,9 @@ class DrivetrainParams:
 class RigidDrivetrain:
     """Rotor speed and azimuth integrated with semi-implicit Euler (speed first, then azimuth with the new speed)."""
 
+    #: what a step or a reset changes (``rthm_mj.aero.preview.RotorSnapshot``)
+    SNAPSHOT_STATE = ("omega_rad_s", "azimuth_rad", "_omega0", "_az0")
+
     def __init__(self, params: DrivetrainParams, omega_rad_s: float = 0.0, azimuth_rad: float = 0.0):
         self.params = params
         self._j = params.total_inertia_kg_m2

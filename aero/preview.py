@@ -60,7 +60,8 @@ def _kind(t: type) -> int:
 
 def _copy_state(obj) -> dict:
     """The instance attributes that hold values (arrays, copied unless fixed: they may be updated in place;
-    scalars). Other objects (the parts themselves, parameter sets, tables, the wind) are structure, not state."""
+    scalars). Other objects (the parts themselves, parameter sets, tables, the wind) are structure, not state.
+    The generic scan, for a part that does not declare its state (``SNAPSHOT_STATE``)."""
     out = {}
     kinds = _KIND
     for k, v in vars(obj).items():
@@ -74,15 +75,33 @@ def _copy_state(obj) -> dict:
     return out
 
 
-class RotorSnapshot:
-    """The values held by the substructure and by its stateful parts (drivetrain, controller, BEM rotor): every
-    array and scalar attribute, arrays copied (except the read-only ones, which cannot change in place: kept by
-    reference). Generic on purpose: state added to those classes later is saved too. A snapshot of one rotor can
-    be applied to another of the same configuration (a twin).
+def _copy_declared(obj, names: tuple[str, ...]) -> dict:
+    """The attributes ``names`` of ``obj``, arrays copied (a declared state array is updated in place)."""
+    out = {}
+    for k in names:
+        v = getattr(obj, k)
+        out[k] = v.copy() if type(v) is np.ndarray else v
+    return out
 
-    The BEM's fast kernel (``RotorBEM._fast``) holds constants (a 9 MB polar table) and per-solve scratch that
-    ``prepare`` rewrites before every use, no state carried between steps: it is not copied (the bit-for-bit
-    tests guard this)."""
+
+def state_of(obj) -> dict:
+    """What a snapshot saves of one part: its declared ``SNAPSHOT_STATE`` (a class attribute naming every
+    attribute that a step changes), else every value attribute (``_copy_state``). A part that declares its state
+    is held to it by a test that steps it and looks for any other value that moved
+    (``tests/test_aero_preview.py``); the declaration saves the scan of ~60 attributes at every look-ahead."""
+    names = getattr(type(obj), "SNAPSHOT_STATE", None)
+    return _copy_state(obj) if names is None else _copy_declared(obj, names)
+
+
+class RotorSnapshot:
+    """The values held by the substructure and by its stateful parts (drivetrain, controller, BEM rotor): each
+    part's declared state (``state_of``), arrays copied. A snapshot of one rotor can be applied to another of the
+    same configuration (a twin).
+
+    The BEM's fast kernel (``RotorBEM._fast``) and the compiled step hold constants (a 9 MB polar table) and
+    per-solve scratch that is rewritten before every use, no state carried between steps: they are not copied
+    (the bit-for-bit tests guard this). The wind gather's cache (``AeroSubstructure._gather``) is keyed by the
+    instant and azimuth it was made for, so it needs no restoring either."""
 
     __slots__ = ("_states",)
 
@@ -95,7 +114,7 @@ class RotorSnapshot:
 
     @classmethod
     def of(cls, sub) -> RotorSnapshot:
-        return cls({name: _copy_state(o) for name, o in cls._objects(sub).items()})
+        return cls({name: state_of(o) for name, o in cls._objects(sub).items()})
 
     def apply(self, sub, *, keep: bool = True) -> None:
         """Put the values back into ``sub``. ``keep=False``: hand the saved arrays over instead of copying them

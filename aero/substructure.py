@@ -62,6 +62,11 @@ class AeroSubstructure:
       Python path around the compiled BEM that the tests compare it with.
     """
 
+    #: what a step changes (saved and restored by ``rthm_mj.aero.preview.RotorSnapshot``; the parts declare theirs)
+    SNAPSHOT_STATE = ("time_s", "last_torque_Nm")
+    #: rewritten before every use, so not state (the snapshot test lets these move)
+    SNAPSHOT_SCRATCH = ("_u",)
+
     def __init__(
         self,
         turbine,

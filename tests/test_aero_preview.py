@@ -8,6 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from rthm_mj.aero.bem.rotor import RotorBEM
+from rthm_mj.aero.controller import BaselineController
+from rthm_mj.aero.preview import RotorSnapshot, _copy_state
 from rthm_mj.aero.substructure import AeroSubstructure
 from rthm_mj.aero.turbine import load_turbine
 from rthm_mj.aero.wind import kaimal_field
@@ -67,29 +70,87 @@ def test_exact_preview_is_the_thrust_of_a_twin_advanced_for_real(turbine, field,
     assert list(pv) == [real[k - 1] for k in leads]
 
 
-def test_a_snapshot_saves_state_added_later_and_copies_what_can_change_in_place(turbine, field):
-    """Generic: an attribute added to a part is saved too; an array is copied unless it cannot change in place
-    (read-only, and so is what it views: kept by reference, e.g. the BEM's constants)."""
+def _values(obj) -> dict:
+    """Every value attribute of ``obj`` (the generic scan), arrays copied."""
+    return _copy_state(obj)
+
+
+def _moved(before: dict, after: dict) -> set:
+    out = set(before.keys() ^ after.keys())
+    for k in before.keys() & after.keys():
+        a, b = before[k], after[k]
+        if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+            same = isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and np.array_equal(a, b, equal_nan=True)
+        else:
+            same = a == b or (a != a and b != b)  # NaN: unchanged
+        if not same:
+            out.add(k)
+    return out
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize("kind", list(KINDS))
+def test_the_declared_state_holds_everything_a_step_changes(turbine, field, kind, compiled):
+    """Each part declares what a step changes (``SNAPSHOT_STATE``, what a snapshot saves); stepping it, with
+    look-aheads, moves no other value attribute (save the declared scratch). State added to a part later without
+    its declaration fails here, instead of a look-ahead silently leaking into the run."""
+    a = AeroSubstructure(turbine, field, DT, compiled=compiled, **KINDS[kind])
+    parts = RotorSnapshot._objects(a)
+    moved = {name: set() for name in parts}
+    for i in range(80):
+        before = {name: _values(o) for name, o in parts.items()}
+        a.step(_hub_v(i))
+        if i % 3 == 0:
+            a.preview([2], _hub_v(i), 0.3)
+        for name, o in parts.items():
+            moved[name] |= _moved(before[name], _values(o))
+    for name, o in parts.items():
+        declared = set(type(o).SNAPSHOT_STATE) | set(getattr(type(o), "SNAPSHOT_SCRATCH", ()))
+        assert moved[name] <= declared, (name or "substructure", moved[name] - declared)
+    # and the declaration is not stale: every name is an attribute, and the main ones did move
+    for o in parts.values():
+        for k in type(o).SNAPSHOT_STATE:
+            getattr(o, k)
+    assert {"time_s", "last_torque_Nm"} <= moved[""]
+    assert "phi" in moved["rotor"] and "azimuth_rad" in moved["drivetrain"]
+
+
+def test_a_snapshot_copies_the_declared_arrays_and_scans_a_part_that_declares_nothing(turbine, field):
+    """Declared arrays are copied (the warm start changes in place or is replaced); a part without a declaration
+    (a user's own controller, say) has every value attribute saved, arrays copied unless they cannot change in
+    place (read-only, and so is what they view)."""
+
+    class OwnController(BaselineController):
+        SNAPSHOT_STATE = None  # the generic scan
+
     a = AeroSubstructure(turbine, field, DT)
+    own = OwnController(turbine.controller, DT)
+    vars(own).update(vars(a.controller))
+    a.controller = own
     a.step(0.0)
     base = np.zeros(3)
     view = base[:]
     view.flags.writeable = False  # read-only, but its base is not: it can still change
-    a.controller.extra_state = 1.5
-    a.drivetrain.extra_array = np.ones(2)
-    a.rotor.extra_view = view
+    own.extra_state = 1.5
+    own.extra_array = np.ones(2)
+    own.extra_view = view
+    fixed = np.ones(2)
+    fixed.flags.writeable = False
+    vars(own)["extra_fixed"] = fixed  # (set through vars: vulture reads only attribute syntax)
     snap = a.snapshot()
-    kept = snap._states["rotor"]
-    assert kept["_chord"] is a.rotor._chord and kept["_twist"] is a.rotor._twist  # by reference
-    assert kept["phi"] is not a.rotor.phi and np.array_equal(kept["phi"], a.rotor.phi)  # the warm start: a copy
-    a.controller.extra_state = -1.0
-    a.drivetrain.extra_array[:] = 7.0
+    kept = snap._states
+    assert kept["rotor"]["phi"] is not a.rotor.phi and np.array_equal(kept["rotor"]["phi"], a.rotor.phi)
+    assert set(kept["rotor"]) == set(RotorBEM.SNAPSHOT_STATE)
+    assert kept["controller"]["extra_fixed"] is fixed  # by reference
+    own.extra_state = -1.0
+    own.extra_array[:] = 7.0
     base[:] = 9.0
+    a.rotor.phi[:] = 0.0
     a.restore(snap)
-    assert a.controller.extra_state == 1.5
-    assert a.drivetrain.extra_array.tolist() == [1.0, 1.0]
-    assert a.rotor.extra_view.tolist() == [0.0, 0.0, 0.0]
-    assert not a.rotor._chord.flags.writeable and a.rotor._chord.base is None
+    assert own.extra_state == 1.5
+    assert own.extra_array.tolist() == [1.0, 1.0]
+    assert own.extra_view.tolist() == [0.0, 0.0, 0.0]
+    assert np.array_equal(a.rotor.phi, kept["rotor"]["phi"]) and a.rotor.phi is not kept["rotor"]["phi"]
 
 
 def test_twin_from_a_snapshot_steps_like_the_original(turbine, field):

@@ -49,6 +49,9 @@ class RotorBEM:
     the compiled one (``jit``, numba) or the numpy one it reproduces (``fast`` + ``solver.warm_secant``).
     """
 
+    #: what a solve changes: the warm start and the counters (``rthm_mj.aero.preview.RotorSnapshot``)
+    SNAPSHOT_STATE = ("phi", "_slope", "n_residual_evals", "n_secant_fallbacks")
+
     def __init__(self, turbine, n_sets: int = 1, kernel: str = "auto"):
         if n_sets < 1:
             raise ValueError(f"n_sets must be >= 1, got {n_sets}")
