@@ -244,7 +244,9 @@ class PreviewInverseCompensator(Compensator):
         elif self._timing is not None:  # m_i answers the command sent at the last call
             self._timing.measured(measured if measured_ok else math.nan)
         self._pos = (self._pos + 1) % n
-        ok = ahead is not None and bool(np.all(np.isfinite(ahead)))
+        # every preview finite (a NaN or an infinity makes the sum non-finite: one reduction checks all, 1.3 instead
+        # of 3.3 us for np.all(np.isfinite(...)) on one value)
+        ok = ahead is not None and math.isfinite(float(ahead.sum()))
         if not ok:  # no preview: hold the newest target
             self._put(0, desired_next)
         else:
