@@ -177,8 +177,9 @@ def test_cheap_preview_is_close_to_the_exact_one(turbine, field):
             change.append(exact - s.thrust_N)
     rms_err = float(np.sqrt(np.mean(np.square(err))))
     rms_change = float(np.sqrt(np.mean(np.square(change))))
-    # measured: ~1.5 % (LC-type fields give 0.1-1.4 % of the thrust std, benchmarks/bench_preview.py); 5 % leaves
-    # room for a different BEM solver tolerance, and still makes the cheap form 20x better than no look-ahead
+    # measured: ~1.5 % (the load cases' winds at L = 3: 0.2-1.7 % of the thrust std, benchmarks/bench_preview.py);
+    # 5 % leaves room for a different BEM solver tolerance, and still makes the cheap form 20x better than no
+    # look-ahead
     assert rms_err < 0.05 * rms_change, (rms_err, rms_change)
 
 
