@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from rthm_mj.compensation import rls_jit
 from rthm_mj.compensation.base import Compensator, check_int, check_positive, check_range
 from rthm_mj.compensation.instrumental import InstrumentalVariables, instrumental_start
 from rthm_mj.compensation.polynomial import lagrange_extrapolation_coefficients, noise_gain
@@ -247,6 +248,12 @@ class AdaptiveCompensator(Compensator):
         self.stability_radius = check_range("stability_radius", stability_radius, 1e-6, 1.0)
         self.cond_max = check_positive("cond_max", cond_max)
         self.check_stability = self._check_stability_default if check_stability is None else bool(check_stability)
+        # the compiled per-exchange kernels (rls_jit; None: the numpy paths) and what they need that never changes:
+        # radius ** (j + 1) as schur_stable computes it, work buffers
+        self._kernels = rls_jit.KERNELS
+        ns = max(self.p, self.ar_order)
+        self._radius_pow = np.array([self.stability_radius ** (j + 1) for j in range(ns)])
+        self._schur_b, self._schur_b_new = np.empty(ns), np.empty(ns)
         n = self.p + self.q
         if self._auto_lead and identification is not None:
             # the model law (A4) handles unstable zeros itself (NPZ-ignore): d = floor(eta), the dead time
@@ -287,6 +294,7 @@ class AdaptiveCompensator(Compensator):
         eye = np.eye(W)
         self._ar_inc0 = eye[: self.ar_order] - eye[1 : self.ar_order + 1]
         self._ar_inc = np.empty_like(self._ar_inc0)
+        self._ar_new = np.empty(W)  # a . inc of the compiled rows
         self._C = np.empty(self.p + d + 1)  # c_i, c_{i-1}, ...   (commands sent)
         self._M = np.empty(max(self.q, 1))  # m_i, m_{i-1}, ...
         self._F = np.empty(self.q + d)  # targets F_{i+1+d}, F_{i+d}, ... of the model law (A4); the IV's instruments
@@ -298,6 +306,7 @@ class AdaptiveCompensator(Compensator):
         self._D = np.empty(W)  # f_{i+1}, f_i, ...
         self._phi = np.empty(n)
         self._theta_good = np.empty(n)
+        self._log = self._log_buffers()
         self.reset()
 
     # -- start (9)-(11) -----------------------------------------------------------------------------
@@ -485,6 +494,10 @@ class AdaptiveCompensator(Compensator):
             return  # keep the fixed (Lagrange) rows until the AR has data
         a = self._ar.theta
         # accept only an AR model whose increment recursion is stable (else keep the previous rows)
+        if self._kernels is not None:
+            if self._stable_kernel(a):
+                self._kernels[2](a, self._ar_inc0, self._ar_inc, self._E, self._ar_new)
+            return
         if not schur_stable([-float(x) for x in a], self.stability_radius):
             return
         inc = self._ar_inc
@@ -498,6 +511,11 @@ class AdaptiveCompensator(Compensator):
             inc[1:] = inc[:-1]
             inc[0] = new
 
+    def _stable_kernel(self, a) -> bool:
+        """``schur_stable(-a, stability_radius)`` by the compiled kernel (a: an array, as the numpy path's."""
+        step_down = self._kernels[1]
+        return step_down(a, -1.0, self._radius_pow, self._schur_b, self._schur_b_new)
+
     def _command_polynomial(self, theta):
         """C(q^-1) = 1 - sum th_c^j q^-j of the recursion, with NPZ-ignore where it has zeros at or beyond
         the stability radius: each such factor (1 - r q^-1) is replaced by its DC value (1 - r)
@@ -507,7 +525,13 @@ class AdaptiveCompensator(Compensator):
         cpoly = np.empty(p + 1)
         cpoly[0] = 1.0
         cpoly[1:] = -theta[:p]
-        if not self.check_stability or schur_stable(cpoly[1:], self.stability_radius):
+        if not self.check_stability:
+            return cpoly, False
+        if (
+            self._stable_kernel(theta[:p])
+            if self._kernels is not None
+            else schur_stable(cpoly[1:], self.stability_radius)
+        ):
             return cpoly, False
         r = np.roots(cpoly)
         bad = np.abs(r) >= self.stability_radius
@@ -559,6 +583,8 @@ class AdaptiveCompensator(Compensator):
         recursion (A2)). Only C is checked: the output polynomial th_m^1 z^(q-1) + ... + th_m^q is not (the
         measured-feedback law's unstable root z = -th_m^2/th_m^1 of the module docstring is not caught here).
         ``lead`` is accepted for the caller's readability and does not change the check."""
+        if self._kernels is not None:
+            return self._stable_kernel(np.asarray(theta[: self.p], dtype=float))
         if not schur_stable([-theta[j] for j in range(self.p)], self.stability_radius):
             return False
         return True
@@ -580,39 +606,43 @@ class AdaptiveCompensator(Compensator):
 
     # -- logging ------------------------------------------------------------------------------------
     def _estimates(self) -> dict[str, float]:
-        th = self._rls.theta
-        out = {f"theta_{k}": float(v) for k, v in enumerate(th)}
-        c_poly = np.concatenate(([1.0], -th[: self.p]))  # C(z^-1) = 1 - sum th_c^j z^-j
-        m_poly = th[self.p :]  # M(z^-1) = sum th_m^l z^-(l-1)
+        # logged every exchange: the names, the index ramps and the buffer of C are made once (_log_buffers)
+        th, rls, p = self._rls.theta, self._rls, self.p
+        names, c_poly, c_tail, ramp_c, ramp_m = self._log
+        out = dict(zip(names, th.tolist(), strict=True))
+        np.negative(th[:p], out=c_tail)  # C(z^-1) = 1 - sum th_c^j z^-j
+        m_poly = th[p:]  # M(z^-1) = sum th_m^l z^-(l-1)
         c1, m1 = float(c_poly.sum()), float(m_poly.sum())
         if abs(c1) > 1e-12 and abs(m1) > 1e-12:
-            delay = (
-                self.lead + float(np.arange(c_poly.size) @ c_poly) / c1 - float(np.arange(m_poly.size) @ m_poly) / m1
-            )
+            delay = self.lead + float(ramp_c @ c_poly) / c1 - float(ramp_m @ m_poly) / m1
             gain = c1 / m1
         else:
             delay = gain = math.nan  # model has no defined DC gain
-        out.update(
-            {
-                "delay_steps": delay,
-                "delay_s": delay * self.dt if math.isfinite(delay) else math.nan,
-                "dc_gain": gain,
-                "lead_steps": float(self.lead),
-                "noise_gain": self._noise_gain(),
-                "trace_P": float(np.trace(self._rls.P)),
-                "trace_clipped": float(self._rls.trace_clipped),
-                "n_trace_clips": float(self._rls.n_trace_clips),
-                "n_covariance_resets": float(self._rls.n_covariance_resets),
-                "unstable_recursion": float(self._flag_unstable),
-                "n_unstable": float(self._n_unstable),
-                "fallback": float(self._flag_fallback),
-                "n_fallback": float(self._n_fallback),
-                "start_cond": float(self._start_info["cond"]),
-                "start_regularised": float(self._start_info["regularised"]),
-                "start_identified": float(self._start_info["identified"]),
-            }
-        )
+        info = self._start_info
+        out["delay_steps"] = delay
+        out["delay_s"] = delay * self.dt if math.isfinite(delay) else math.nan
+        out["dc_gain"] = gain
+        out["lead_steps"] = float(self.lead)
+        out["noise_gain"] = self._noise_gain()
+        out["trace_P"] = float(np.trace(rls.P))
+        out["trace_clipped"] = float(rls.trace_clipped)
+        out["n_trace_clips"] = float(rls.n_trace_clips)
+        out["n_covariance_resets"] = float(rls.n_covariance_resets)
+        out["unstable_recursion"] = float(self._flag_unstable)
+        out["n_unstable"] = float(self._n_unstable)
+        out["fallback"] = float(self._flag_fallback)
+        out["n_fallback"] = float(self._n_fallback)
+        out["start_cond"] = float(info["cond"])
+        out["start_regularised"] = float(info["regularised"])
+        out["start_identified"] = float(info["identified"])
         return out
+
+    def _log_buffers(self):
+        """(theta names, C's coefficients [1, -th_c] with a view of their tail, the ramps 0..p and 0..q-1) of
+        ``_estimates``."""
+        n = self.p + self.q
+        c_poly = np.ones(self.p + 1)
+        return tuple(f"theta_{k}" for k in range(n)), c_poly, c_poly[1:], np.arange(self.p + 1), np.arange(self.q)
 
     def linear_filter(self):
         """The model law (A4) at the present parameters: targets F = E[d] . [f_{i+1}, f_i, ...] (the predictor's

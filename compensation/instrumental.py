@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 
+from rthm_mj.compensation import rls_jit
 from rthm_mj.compensation.base import check_range
 from rthm_mj.compensation.rls import RecursiveLeastSquares, offline_start
 
@@ -76,8 +77,12 @@ class InstrumentalVariables:
     anchor's (the guards live there).
     """
 
-    def __init__(self, n, forgetting, *, theta_ls0, P_ls0, A0, b0, ridge: float = 1e-10, trace_max=None):
-        self.ls = RecursiveLeastSquares(n, forgetting, theta0=theta_ls0, P0=P_ls0, trace_max=trace_max)
+    def __init__(self, n, forgetting, *, theta_ls0, P_ls0, A0, b0, ridge: float = 1e-10, trace_max=None, compiled=True):
+        self.ls = RecursiveLeastSquares(
+            n, forgetting, theta0=theta_ls0, P0=P_ls0, trace_max=trace_max, compiled=compiled
+        )
+        # the compiled moments and solve (rls_jit: the same arithmetic), or None: the numpy path
+        self._kernels = rls_jit.KERNELS[3:] if compiled and rls_jit.KERNELS is not None else None
         self.n = self.ls.n
         self.forgetting = self.ls.forgetting
         self.ridge = check_range("ridge", ridge, 1e-300, 1e-3)
@@ -151,6 +156,16 @@ class InstrumentalVariables:
         if ls.n_covariance_resets != resets:  # bad data or a lost P: restart the moments about the estimate
             A[:] = self._A0
             b[:] = self._A0 @ self.theta
+            return
+        if self._kernels is not None:
+            moments, solve = self._kernels
+            z = np.ascontiguousarray(z, dtype=float)
+            phi = np.ascontiguousarray(phi, dtype=float)
+            U, s, Vt, ss = moments(A, b, z, phi, float(y), lam, ls.clip_scale if ls.trace_clipped else 1.0)
+            if math.isfinite(ss):
+                solve(A, b, ls.theta, U, s, Vt, (self.ridge * math.sqrt(ss)) ** 2, self.theta)
+            elif math.isfinite(float(np.sum(ls.theta))):  # moments not finite: the numpy path keeps the anchor
+                self.theta[:] = ls.theta
             return
         A *= lam
         A += np.outer(z, phi)

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from rthm_mj.compensation import rls_jit
 from rthm_mj.compensation.base import check_int, check_positive, check_range
 
 
@@ -70,9 +71,11 @@ class RecursiveLeastSquares:
     trace_max : bound on trace(P); when exceeded P is scaled back to it (flagged, counted).
         Without persistent excitation, forgetting lets P grow like lambda^-k ("wind-up"), which
         makes the next informative sample kick the estimate hard. None = no bound.
+    compiled : run ``update`` by the compiled kernel (``rls_jit``; the same arithmetic) where numba runs; False:
+        the numpy path (the reference).
     """
 
-    def __init__(self, n: int, forgetting: float = 1.0, *, theta0=None, P0=None, trace_max=None):
+    def __init__(self, n: int, forgetting: float = 1.0, *, theta0=None, P0=None, trace_max=None, compiled=True):
         self.n = check_int("n", n, 1)
         self.forgetting = check_range("forgetting (lambda)", forgetting, 0.9, 1.0)
         self.trace_max = check_positive("trace_max", trace_max, allow_none=True)
@@ -82,6 +85,7 @@ class RecursiveLeastSquares:
         self.P = np.empty((self.n, self.n))
         self._Pphi = np.empty(self.n)
         self._k = np.empty(self.n)
+        self._kernel = rls_jit.KERNELS[0] if compiled and rls_jit.KERNELS is not None else None
         self.reset()
 
     def _vec(self, v):
@@ -117,6 +121,25 @@ class RecursiveLeastSquares:
 
     def update(self, phi, y: float) -> float:
         """One step of (7)-(8) with regressor ``phi`` and target ``y``; returns the prior error."""
+        if self._kernel is None:
+            return self._update_numpy(phi, y)
+        if type(phi) is not np.ndarray or phi.dtype != np.float64 or not phi.flags.c_contiguous:
+            phi = np.ascontiguousarray(phi, dtype=float)
+        tmax = math.inf if self.trace_max is None else self.trace_max
+        err, code, scale = self._kernel(
+            self.P, self.theta, phi, float(y), self.forgetting, tmax, self._P0, self._Pphi, self._k
+        )
+        if code == rls_jit.RESET:
+            self.n_covariance_resets += 1
+            return err
+        self.trace_clipped = code == rls_jit.CLIPPED
+        self.clip_scale = scale
+        if self.trace_clipped:
+            self.n_trace_clips += 1
+        return err
+
+    def _update_numpy(self, phi, y: float) -> float:
+        """``update`` in numpy: the reference of the compiled kernel."""
         lam = self.forgetting
         P, th, Pphi, k = self.P, self.theta, self._Pphi, self._k
         np.dot(P, phi, out=Pphi)

@@ -1,0 +1,178 @@
+"""Compiled kernels (numba) of the adaptive compensator's per-exchange work: the RLS
+update (7)-(8) with its guards (``RecursiveLeastSquares.update``), the Schur-Cohn step-down test
+(``adaptive.schur_stable``) and the AR predictor's rows (``AdaptiveCompensator._ar_predictor``).
+
+Each does the numpy path's arithmetic in its order: the element-wise steps as scalar loops (no fused multiply-add:
+numba contracts nothing without ``fastmath``), the matrix-vector products and the dot products by the same BLAS
+calls (numba's ``np.dot`` calls BLAS's dgemv / ddot as numpy does). Where numba's BLAS (scipy's) and numpy's pick
+the same kernel, as on the machines this was measured on, the results are bit for bit those of the numpy path;
+elsewhere they may differ in the summation order of the products, by round-off: tests/test_comp_rls_jit.py holds
+them to 1e-12 relative. The numpy paths stay the reference; with ``RTHM_MJ_NUMBA=0`` (or without numba)
+``KERNELS`` is None and they run alone.
+
+numba is switched as in ``rthm_mj.aero.compiled`` (the same ``RTHM_MJ_NUMBA`` variable, the same options: cached
+on disk, no GIL, compiled in memory where no cache directory is writable); the gate is repeated here because
+compensation imports nothing of ours outside itself (tests/test_import_graph.py).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+try:  # the numpy paths are complete without it
+    if os.environ.get("RTHM_MJ_NUMBA", "1") == "0":
+        raise ImportError("disabled by RTHM_MJ_NUMBA=0")
+    import numba
+except ImportError:  # pragma: no cover - exercised with RTHM_MJ_NUMBA=0
+    numba = None
+
+
+def njit(fn):
+    """``fn`` compiled (nopython, no GIL, cached where a cache directory is writable); ``fn`` itself without numba."""
+    if numba is None:
+        return fn
+    try:
+        return numba.njit(cache=True, nogil=True)(fn)
+    except RuntimeError:  # "cannot cache function ...: no locator available": no writable cache directory
+        return numba.njit(cache=False, nogil=True)(fn)
+
+
+#: what ``rls_update`` returns as its second value
+OK, RESET, CLIPPED = 0, 1, 2
+
+
+@njit
+def rls_update(P, theta, phi, y, lam, trace_max, P0, Pphi, k):
+    """One RLS step (7)-(8) in place on ``P``, ``theta`` (``RecursiveLeastSquares.update``'s numpy path;
+    ``trace_max`` = inf: no bound). Returns (prior error, OK / RESET / CLIPPED, the factor P was scaled by)."""
+    n = theta.size
+    np.dot(P, phi, Pphi)
+    err = y - np.dot(phi, theta)
+    den = lam + np.dot(phi, Pphi)
+    if not (den > 0.0 and math.isfinite(den) and math.isfinite(err)):
+        P[:, :] = P0
+        return err, RESET, 1.0
+    for i in range(n):
+        k[i] = Pphi[i] / den
+    for i in range(n):
+        theta[i] += k[i] * err
+    for i in range(n):
+        for j in range(n):
+            P[i, j] -= k[i] * Pphi[j]
+    if lam != 1.0:
+        for i in range(n):
+            for j in range(n):
+                P[i, j] /= lam
+    for i in range(n):  # P = (P + P^T) / 2 from the old values (numpy buffers the overlapping transpose)
+        for j in range(i, n):
+            s = P[i, j] + P[j, i]
+            P[i, j] = s * 0.5
+            P[j, i] = s * 0.5
+    if math.isinf(trace_max):
+        return err, OK, 1.0
+    tr = 0.0
+    for i in range(n):
+        tr += P[i, i]
+    if tr > trace_max:
+        scale = trace_max / tr
+        for i in range(n):
+            for j in range(n):
+                P[i, j] *= scale
+        return err, CLIPPED, scale
+    return err, OK, 1.0
+
+
+@njit
+def schur_step_down(a, sign, radius_pow, b, b_new):
+    """``adaptive.schur_stable`` of the polynomial with coefficients sign * a (``radius_pow[j]`` = radius ** (j + 1),
+    computed by the caller as Python does; ``b``, ``b_new``: work buffers of len(a))."""
+    p = a.size
+    for j in range(p):
+        b[j] = (sign * a[j]) / radius_pow[j]
+    for m in range(p, 0, -1):
+        kk = b[m - 1]
+        if not (abs(kk) < 1.0):
+            return False
+        den = 1.0 - kk * kk
+        for j in range(m - 1):
+            b_new[j] = (b[j] - kk * b[m - 2 - j]) / den
+        for j in range(m - 1):
+            b[j] = b_new[j]
+    return True
+
+
+@njit
+def ar_rows(a, inc0, inc, E, new):
+    """The AR predictor's rows E[0..d] over the buffer D (``AdaptiveCompensator._ar_predictor``'s numpy path):
+    E[0] = unit row, E[s] = E[s-1] + a . inc, inc shifted down by one row with a . inc on top."""
+    n, w = inc0.shape
+    for r in range(n):
+        for c in range(w):
+            inc[r, c] = inc0[r, c]
+    for c in range(w):
+        E[0, c] = 0.0
+    E[0, 0] = 1.0
+    for s in range(1, E.shape[0]):
+        np.dot(a, inc, new)
+        for c in range(w):
+            E[s, c] = E[s - 1, c] + new[c]
+        for r in range(n - 1, 0, -1):
+            for c in range(w):
+                inc[r, c] = inc[r - 1, c]
+        for c in range(w):
+            inc[0, c] = new[c]
+
+
+@njit
+def iv_moments(A, b, z, phi, y, lam, clip_scale):
+    """The IV moments' step (``InstrumentalVariables.update``'s numpy path): A = lam A + z phi^T, b = lam b + z y, both
+    divided by ``clip_scale`` when the anchor's covariance was clipped (1.0: not), then the SVD of A (LAPACK's
+    gesdd, as the numpy path). Returns (U, s, Vt, s . s), or empty arrays and NaN where A is not finite (the
+    numpy path then keeps the anchor)."""
+    n = b.size
+    for i in range(n):
+        for j in range(n):
+            A[i, j] *= lam
+    for i in range(n):
+        for j in range(n):
+            A[i, j] += z[i] * phi[j]
+    for i in range(n):
+        b[i] *= lam
+    for i in range(n):
+        b[i] += z[i] * y
+    if clip_scale != 1.0:
+        for i in range(n):
+            for j in range(n):
+                A[i, j] /= clip_scale
+        for i in range(n):
+            b[i] /= clip_scale
+    for i in range(n):
+        for j in range(n):
+            if not math.isfinite(A[i, j]):
+                e = np.empty((0, 0))
+                return e, np.empty(0), e, math.nan
+    U, s, Vt = np.linalg.svd(A)
+    return U, s, Vt, np.dot(s, s)
+
+
+@njit
+def iv_solve(A, b, anchor, U, s, Vt, mu2, theta):
+    """theta = anchor + V diag(s / (s^2 + mu2)) U^T (b - A anchor) into ``theta`` where it is finite, else the
+    anchor where that is (``InstrumentalVariables._solve`` and the guard of ``update``)."""
+    r = np.dot(np.ascontiguousarray(U.T), b - np.dot(A, anchor))
+    t = anchor + np.dot(np.ascontiguousarray(Vt.T), s * r / (s * s + mu2))
+    if np.all(np.isfinite(t)):
+        theta[:] = t
+        return
+    total = 0.0
+    for i in range(anchor.size):
+        total += anchor[i]
+    if math.isfinite(total):
+        theta[:] = anchor
+
+
+#: the kernels, or None where numba is off (``RTHM_MJ_NUMBA=0``) or missing: the numpy paths run
+KERNELS = None if numba is None else (rls_update, schur_step_down, ar_rows, iv_moments, iv_solve)
