@@ -512,7 +512,7 @@ class AdaptiveCompensator(Compensator):
             inc[0] = new
 
     def _stable_kernel(self, a) -> bool:
-        """``schur_stable(-a, stability_radius)`` by the compiled kernel (a: an array, as the numpy path's."""
+        """``schur_stable(-a, stability_radius)`` by the compiled kernel (``a``: a float array)."""
         step_down = self._kernels[1]
         return step_down(a, -1.0, self._radius_pow, self._schur_b, self._schur_b_new)
 
