@@ -252,7 +252,7 @@ class AdaptiveCompensator(Compensator):
         # radius ** (j + 1) as schur_stable computes it, work buffers
         self._kernels = rls_jit.KERNELS
         ns = max(self.p, self.ar_order)
-        self._radius_pow = np.array([self.stability_radius ** (j + 1) for j in range(ns)])
+        self._radius_pow, self._radius_at = np.empty(ns), math.nan
         self._schur_b, self._schur_b_new = np.empty(ns), np.empty(ns)
         n = self.p + self.q
         if self._auto_lead and identification is not None:
@@ -513,8 +513,10 @@ class AdaptiveCompensator(Compensator):
 
     def _stable_kernel(self, a) -> bool:
         """``schur_stable(-a, stability_radius)`` by the compiled kernel (``a``: a float array)."""
-        step_down = self._kernels[1]
-        return step_down(a, -1.0, self._radius_pow, self._schur_b, self._schur_b_new)
+        if self._radius_at != self.stability_radius:  # the powers for this radius, as schur_stable computes them
+            self._radius_at = r = self.stability_radius
+            self._radius_pow[:] = [r ** (j + 1) for j in range(self._radius_pow.size)]
+        return self._kernels[1](a, -1.0, self._radius_pow, self._schur_b, self._schur_b_new)
 
     def _command_polynomial(self, theta):
         """C(q^-1) = 1 - sum th_c^j q^-j of the recursion, with NPZ-ignore where it has zeros at or beyond

@@ -53,7 +53,9 @@ def rls_update(P, theta, phi, y, lam, trace_max, P0, Pphi, k):
     err = y - np.dot(phi, theta)
     den = lam + np.dot(phi, Pphi)
     if not (den > 0.0 and math.isfinite(den) and math.isfinite(err)):
-        P[:, :] = P0
+        for i in range(n):  # element loops, not slice assignment: numba compiles that ~20x slower
+            for j in range(n):
+                P[i, j] = P0[i, j]
         return err, RESET, 1.0
     for i in range(n):
         k[i] = Pphi[i] / den
@@ -162,16 +164,29 @@ def iv_moments(A, b, z, phi, y, lam, clip_scale):
 def iv_solve(A, b, anchor, U, s, Vt, mu2, theta):
     """theta = anchor + V diag(s / (s^2 + mu2)) U^T (b - A anchor) into ``theta`` where it is finite, else the
     anchor where that is (``InstrumentalVariables._solve`` and the guard of ``update``)."""
-    r = np.dot(np.ascontiguousarray(U.T), b - np.dot(A, anchor))
-    t = anchor + np.dot(np.ascontiguousarray(Vt.T), s * r / (s * s + mu2))
-    if np.all(np.isfinite(t)):
-        theta[:] = t
+    n = anchor.size
+    res = np.dot(A, anchor)
+    for i in range(n):
+        res[i] = b[i] - res[i]
+    w = np.dot(np.ascontiguousarray(U.T), res)  # U^T as C order: the BLAS call numpy makes for U.T @ x
+    for i in range(n):
+        w[i] = s[i] * w[i] / (s[i] * s[i] + mu2)
+    t = np.dot(np.ascontiguousarray(Vt.T), w)
+    for i in range(n):
+        t[i] = anchor[i] + t[i]
+    finite = True
+    for i in range(n):
+        finite = finite and math.isfinite(t[i])
+    if finite:
+        for i in range(n):
+            theta[i] = t[i]
         return
     total = 0.0
-    for i in range(anchor.size):
+    for i in range(n):
         total += anchor[i]
     if math.isfinite(total):
-        theta[:] = anchor
+        for i in range(n):
+            theta[i] = anchor[i]
 
 
 #: the kernels, or None where numba is off (``RTHM_MJ_NUMBA=0``) or missing: the numpy paths run

@@ -91,6 +91,7 @@ def test_schur_kernel_equals_schur_stable():
         r = rng.uniform(0.6, 1.1, k) * np.exp(1j * rng.uniform(0, np.pi, k))
         roots = np.concatenate((r, np.conj(r), rng.uniform(-1.1, 1.1, p - 2 * k)))
         a = np.real(np.poly(roots))[1:]  # z^p + a_1 z^(p-1) + ... + a_p
+        comp.stability_radius = float(rng.choice([0.9, 0.97, 1.0]))  # the kernel's radius powers follow it
         ok = schur_stable(a, comp.stability_radius)
         assert comp._stable_kernel(-a) == ok  # the kernel tests the polynomial of -(its argument)
         verdicts.add(ok)
