@@ -253,7 +253,7 @@ class AdaptiveCompensator(Compensator):
         self._kernels = rls_jit.KERNELS
         ns = max(self.p, self.ar_order)
         self._radius_pow, self._radius_at = np.empty(ns), math.nan
-        self._schur_b, self._schur_b_new = np.empty(ns), np.empty(ns)
+        self._schur_b, self._schur_b_new, self._neg = np.empty(ns), np.empty(ns), np.empty(self.p)
         n = self.p + self.q
         if self._auto_lead and identification is not None:
             # the model law (A4) handles unstable zeros itself (NPZ-ignore): d = floor(eta), the dead time
@@ -486,6 +486,24 @@ class AdaptiveCompensator(Compensator):
         n, d = self.ar_order, self.lead
         if not self.adapt:
             return  # frozen: the fixed (Lagrange / LS) rows
+        if self._kernels is not None:  # the steps below in one compiled call (the same arithmetic)
+            ar = self._ar
+            code, scale = self._kernels.ar_predictor(
+                D,
+                self._n_seen > n + 1,
+                self._n_seen >= self.ar_warmup,
+                *ar.kernel_state(self._ar_phi, 0.0),
+                self._radius_powers(),
+                self._schur_b,
+                self._schur_b_new,
+                self._ar_inc0,
+                self._ar_inc,
+                self._E,
+                self._ar_new,
+            )
+            if code >= 0:
+                ar.record(code, scale)
+            return
         if self._n_seen > n + 1:
             phi = self._ar_phi
             phi[:] = D[1 : n + 1] - D[2 : n + 2]
@@ -494,10 +512,6 @@ class AdaptiveCompensator(Compensator):
             return  # keep the fixed (Lagrange) rows until the AR has data
         a = self._ar.theta
         # accept only an AR model whose increment recursion is stable (else keep the previous rows)
-        if self._kernels is not None:
-            if self._stable_kernel(a):
-                self._kernels[2](a, self._ar_inc0, self._ar_inc, self._E, self._ar_new)
-            return
         if not schur_stable([-float(x) for x in a], self.stability_radius):
             return
         inc = self._ar_inc
@@ -513,10 +527,14 @@ class AdaptiveCompensator(Compensator):
 
     def _stable_kernel(self, a) -> bool:
         """``schur_stable(-a, stability_radius)`` by the compiled kernel (``a``: a float array)."""
-        if self._radius_at != self.stability_radius:  # the powers for this radius, as schur_stable computes them
+        return self._kernels.schur_step_down(a, -1.0, self._radius_powers(), self._schur_b, self._schur_b_new)
+
+    def _radius_powers(self):
+        """stability_radius ** (j + 1), j = 0.., as ``schur_stable`` computes them (again when the radius changed)."""
+        if self._radius_at != self.stability_radius:
             self._radius_at = r = self.stability_radius
             self._radius_pow[:] = [r ** (j + 1) for j in range(self._radius_pow.size)]
-        return self._kernels[1](a, -1.0, self._radius_pow, self._schur_b, self._schur_b_new)
+        return self._radius_pow
 
     def _command_polynomial(self, theta):
         """C(q^-1) = 1 - sum th_c^j q^-j of the recursion, with NPZ-ignore where it has zeros at or beyond
@@ -572,6 +590,14 @@ class AdaptiveCompensator(Compensator):
         while no limit clips the command): a feedforward filter M(q^-1)/C(q^-1) of the targets, stable
         whenever C is (NPZ-ignore makes it so); no measured force enters the command."""
         C, F, q = self._C, self._F, self.q
+        if self._kernels is not None:  # the compiled law where C needs no NPZ-ignore (the same arithmetic)
+            pw = self._radius_powers()
+            ok, c = self._kernels.model_law(
+                th, self.p, q, F, C, self.check_stability, pw, self._schur_b, self._schur_b_new, self._neg
+            )
+            if ok:
+                self._flag_unstable = False
+                return c
         cpoly, mpoly, replaced = self._law_polynomials(th)
         self._flag_unstable = replaced
         if replaced:

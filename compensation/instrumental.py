@@ -82,7 +82,7 @@ class InstrumentalVariables:
             n, forgetting, theta0=theta_ls0, P0=P_ls0, trace_max=trace_max, compiled=compiled
         )
         # the compiled moments and solve (rls_jit: the same arithmetic), or None: the numpy path
-        self._kernels = rls_jit.KERNELS[3:] if compiled and rls_jit.KERNELS is not None else None
+        self._kernels = rls_jit.KERNELS if compiled and rls_jit.KERNELS is not None else None
         self.n = self.ls.n
         self.forgetting = self.ls.forgetting
         self.ridge = check_range("ridge", ridge, 1e-300, 1e-3)
@@ -158,7 +158,7 @@ class InstrumentalVariables:
             b[:] = self._A0 @ self.theta
             return
         if self._kernels is not None:
-            moments, solve = self._kernels
+            moments, solve = self._kernels.iv_moments, self._kernels.iv_solve
             z = np.ascontiguousarray(z, dtype=float)
             phi = np.ascontiguousarray(phi, dtype=float)
             U, s, Vt, ss = moments(A, b, z, phi, float(y), lam, ls.clip_scale if ls.trace_clipped else 1.0)

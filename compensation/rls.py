@@ -85,7 +85,7 @@ class RecursiveLeastSquares:
         self.P = np.empty((self.n, self.n))
         self._Pphi = np.empty(self.n)
         self._k = np.empty(self.n)
-        self._kernel = rls_jit.KERNELS[0] if compiled and rls_jit.KERNELS is not None else None
+        self._kernel = rls_jit.KERNELS.rls_update if compiled and rls_jit.KERNELS is not None else None
         self.reset()
 
     def _vec(self, v):
@@ -125,18 +125,24 @@ class RecursiveLeastSquares:
             return self._update_numpy(phi, y)
         if type(phi) is not np.ndarray or phi.dtype != np.float64 or not phi.flags.c_contiguous:
             phi = np.ascontiguousarray(phi, dtype=float)
+        err, code, scale = self._kernel(*self.kernel_state(phi, float(y)))
+        self.record(code, scale)
+        return err
+
+    def kernel_state(self, phi, y: float):
+        """The arguments of ``rls_jit.rls_update`` for one step on (phi, y): for a kernel that calls it."""
         tmax = math.inf if self.trace_max is None else self.trace_max
-        err, code, scale = self._kernel(
-            self.P, self.theta, phi, float(y), self.forgetting, tmax, self._P0, self._Pphi, self._k
-        )
+        return self.P, self.theta, phi, y, self.forgetting, tmax, self._P0, self._Pphi, self._k
+
+    def record(self, code: int, scale: float) -> None:
+        """The guards' flags and counts after a compiled step that returned ``code`` and ``scale``."""
         if code == rls_jit.RESET:
             self.n_covariance_resets += 1
-            return err
+            return
         self.trace_clipped = code == rls_jit.CLIPPED
         self.clip_scale = scale
         if self.trace_clipped:
             self.n_trace_clips += 1
-        return err
 
     def _update_numpy(self, phi, y: float) -> float:
         """``update`` in numpy: the reference of the compiled kernel."""

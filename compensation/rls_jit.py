@@ -1,6 +1,7 @@
-"""Compiled kernels (numba) of the adaptive compensator's per-exchange work: the RLS
-update (7)-(8) with its guards (``RecursiveLeastSquares.update``), the Schur-Cohn step-down test
-(``adaptive.schur_stable``) and the AR predictor's rows (``AdaptiveCompensator._ar_predictor``).
+"""Compiled kernels (numba) of the adaptive compensator's per-exchange work: the RLS update (7)-(8) with its guards
+(``RecursiveLeastSquares.update``), the IV moments and solve (``InstrumentalVariables.update``), the Schur-Cohn
+step-down test (``adaptive.schur_stable``), the AR predictor's step (``AdaptiveCompensator._ar_predictor``) and the
+model law (A4) where it needs no NPZ-ignore (``AdaptiveCompensator._model_law``).
 
 Each does the numpy path's arithmetic in its order: the element-wise steps as scalar loops (no fused multiply-add:
 numba contracts nothing without ``fastmath``), the matrix-vector products and the dot products by the same BLAS
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+from typing import NamedTuple
 
 import numpy as np
 
@@ -107,6 +109,37 @@ def schur_step_down(a, sign, radius_pow, b, b_new):
 
 
 @njit
+def ar_predictor(
+    D, update, rows, P, theta, phi, y, lam, trace_max, P0, Pphi, k, radius_pow, b, b_new, inc0, inc, E, new
+):
+    """One exchange of the AR predictor (``AdaptiveCompensator._ar_predictor``'s numpy path): with ``update``, the
+    increments phi_j = D[1 + j] - D[2 + j] and the RLS step on them (``y`` is ignored: the target D[0] - D[1] is
+    computed here); with ``rows``, the rows E from the AR model where its recursion is Schur stable. Returns
+    rls_update's (OK / RESET / CLIPPED, scale), or (-1, 1.0) where no step ran."""
+    code, scale = -1, 1.0
+    if update:
+        for j in range(phi.size):
+            phi[j] = D[1 + j] - D[2 + j]
+        _, code, scale = rls_update(P, theta, phi, D[0] - D[1], lam, trace_max, P0, Pphi, k)
+    if rows and schur_step_down(theta, -1.0, radius_pow, b, b_new):
+        ar_rows(theta, inc0, inc, E, new)
+    return code, scale
+
+
+@njit
+def model_law(theta, p, q, F, C, check, radius_pow, b, b_new, neg):
+    """(stable, command) of the model law (A4) where C(q^-1) = 1 - sum th_c^j q^-j needs no NPZ-ignore
+    (``AdaptiveCompensator._model_law``'s numpy path: th_m . F[:q] - (-th_c) . C[:p], over C_0 = 1): stable is
+    False (and the command NaN) where ``check`` is set and C has a zero at or beyond the stability radius, which
+    the numpy path then replaces. ``neg``: a work buffer of p."""
+    for j in range(p):
+        neg[j] = -theta[j]
+    if check and not schur_step_down(theta[:p], -1.0, radius_pow, b, b_new):
+        return False, math.nan
+    return True, np.dot(theta[p : p + q], F[:q]) - np.dot(neg, C[:p])
+
+
+@njit
 def ar_rows(a, inc0, inc, E, new):
     """The AR predictor's rows E[0..d] over the buffer D (``AdaptiveCompensator._ar_predictor``'s numpy path):
     E[0] = unit row, E[s] = E[s-1] + a . inc, inc shifted down by one row with a . inc on top."""
@@ -189,5 +222,16 @@ def iv_solve(A, b, anchor, U, s, Vt, mu2, theta):
             theta[i] = anchor[i]
 
 
+class Kernels(NamedTuple):
+    """The kernels the compensator's classes call (the others are called from these)."""
+
+    rls_update: object
+    schur_step_down: object
+    iv_moments: object
+    iv_solve: object
+    model_law: object
+    ar_predictor: object
+
+
 #: the kernels, or None where numba is off (``RTHM_MJ_NUMBA=0``) or missing: the numpy paths run
-KERNELS = None if numba is None else (rls_update, schur_step_down, ar_rows, iv_moments, iv_solve)
+KERNELS = None if numba is None else Kernels(rls_update, schur_step_down, iv_moments, iv_solve, model_law, ar_predictor)
