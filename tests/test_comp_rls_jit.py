@@ -2,7 +2,8 @@
 reproduce, on the same inputs: the RLS update with its guards (trace clipping, covariance restart), the IV step,
 the Schur-Cohn test. The Schur test is scalar arithmetic (compared exactly); the updates call BLAS for their
 products as numpy does and are held to 1e-12 relative (bit for bit where both BLAS builds pick the same kernel:
-the module docstring of ``rls_jit``)."""
+the module docstring of ``rls_jit``). The kernels that step the compensator itself (the AR predictor, the model
+law) are compared through it: tests/test_comp_adaptive_pinned.py."""
 
 from __future__ import annotations
 
