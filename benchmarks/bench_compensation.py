@@ -17,10 +17,12 @@ def _fmt(name: str, row: dict) -> str:
 
 def _cost_line(c: dict) -> str:
     us = ", ".join(f"{k} {v:.0f}" for k, v in c.items())
-    to_ls, to_iv = c["preview-inverse"] / c["adaptive"], c["preview-inverse"] / c["adaptive-iv"]
+    pv = c["preview-inverse"]
     return (
         f"cost per exchange (lower quartile, least of 3 interleaved runs, us, one process): {us}; "
-        f"preview-inverse / adaptive (least squares, the default before issue 9) {to_ls:.2f}, / adaptive-iv {to_iv:.2f}"
+        f"preview-inverse / adaptive (the default before issue 9 as it was: least squares, numpy) "
+        f"{pv / c['adaptive']:.2f}, / adaptive-ls (compiled) {pv / c['adaptive-ls']:.2f}, / adaptive-iv "
+        f"{pv / c['adaptive-iv']:.2f}"
     )
 
 

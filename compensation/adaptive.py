@@ -164,6 +164,10 @@ class AdaptiveCompensator(Compensator):
         identification record's excitation); None disables the bound.
     stability_radius : largest accepted root radius of the command polynomial (0 < r <= 1).
     cond_max : condition-number bound of the offline start before it is regularised.
+    compiled : True (default): the per-exchange work (RLS or IV update, AR predictor, stability test, model law)
+        by compiled kernels where numba runs (``compensation.rls_jit``: the same arithmetic, the same numbers);
+        False: the numpy path alone (the reference the tests compare with, and this compensator's code and cost
+        before the kernels).
     force_limit, rate_limit : optional actuator limits (see Compensator).
     """
 
@@ -201,9 +205,13 @@ class AdaptiveCompensator(Compensator):
         iv_ridge: float = 1e-10,
         prefilter_hz: float | None = None,
         prefilter_order: int = 2,
+        compiled: bool = True,
         **limits,
     ):
         super().__init__(dt, tau, **limits)
+        if not isinstance(compiled, bool):
+            raise ValueError(f"compiled must be true or false, got {compiled!r}")
+        self.compiled = compiled
         po = self._past_output_default if past_output is None else past_output
         if po not in ("model", "measured"):
             raise ValueError(f"past_output must be 'model' or 'measured', got {past_output!r}")
@@ -250,7 +258,7 @@ class AdaptiveCompensator(Compensator):
         self.check_stability = self._check_stability_default if check_stability is None else bool(check_stability)
         # the compiled per-exchange kernels (rls_jit; None: the numpy paths) and what they need that never changes:
         # radius ** (j + 1) as schur_stable computes it, work buffers
-        self._kernels = rls_jit.KERNELS
+        self._kernels = rls_jit.KERNELS if compiled else None
         ns = max(self.p, self.ar_order)
         self._radius_pow, self._radius_at = np.empty(ns), math.nan
         self._schur_b, self._schur_b_new, self._neg = np.empty(ns), np.empty(ns), np.empty(self.p)
@@ -282,13 +290,24 @@ class AdaptiveCompensator(Compensator):
             # the IV moments start from the identification record's (A0, b0); without one from the loose start
             A0, b0 = self._iv_moments0
             self._rls = InstrumentalVariables(
-                n, self.forgetting, theta_ls0=self._theta0, P_ls0=self._P0, A0=A0, b0=b0, ridge=self.iv_ridge
+                n,
+                self.forgetting,
+                theta_ls0=self._theta0,
+                P_ls0=self._P0,
+                A0=A0,
+                b0=b0,
+                ridge=self.iv_ridge,
+                compiled=compiled,
             )
         else:
-            self._rls = RecursiveLeastSquares(n, self.forgetting, theta0=self._theta0, P0=self._P0)
+            self._rls = RecursiveLeastSquares(n, self.forgetting, theta0=self._theta0, P0=self._P0, compiled=compiled)
         self._E_fixed = self._E.copy()
         self._ar = RecursiveLeastSquares(
-            self.ar_order, self.ar_forgetting, P0=1e6 * np.eye(self.ar_order), trace_max=1e6 * self.ar_order
+            self.ar_order,
+            self.ar_forgetting,
+            P0=1e6 * np.eye(self.ar_order),
+            trace_max=1e6 * self.ar_order,
+            compiled=compiled,
         )
         self._ar_phi = np.empty(self.ar_order)
         eye = np.eye(W)

@@ -46,12 +46,14 @@ def test_as_built_tower_beats_no_compensation_on_thrust():
 
 
 def test_cost_per_exchange_within_1_5x_of_the_adaptive_default_before():
-    """Issue 9's target: 1.5x the cost per exchange of the default before it (adaptive, least squares). Measured
-    1.09-1.12x with the compiled kernels (numba, a dependency; `cost_rows`: lower quartile of each run's exchanges,
-    least of 3 interleaved runs in one process, so a neighbour on a shared machine does not count); the bound leaves
-    ~35 %. With the numpy reference path (RTHM_MJ_NUMBA=0) the preview's second rotor step costs relatively more:
-    measured 1.40x, held at 2x (a regression such as a second look-ahead step per exchange still fails). CI once
-    failed this with the older two-run mean of medians (1.54x) while the undisturbed ratio was ~1.1x."""
+    """Issue 9's target: 1.5x the cost per exchange of the default before it (adaptive, least squares, as it was
+    then: its numpy path, ``compiled=False``; the compiled kernels of 2026-12-22 run the same numbers ~100 us an
+    exchange faster). Measured 1.01-1.12x with the compiled rotor (numba, a dependency; ``cost_rows``: lower
+    quartile of each run's exchanges, least of 3 interleaved runs in one process, so a neighbour on a shared
+    machine does not count); the bound leaves ~35 %. With the numpy reference path everywhere (RTHM_MJ_NUMBA=0)
+    the preview's second rotor step costs relatively more: measured 1.40-1.57x, held at 2x (a regression such as a
+    second look-ahead step per exchange still fails). CI once failed this with the older two-run mean of medians
+    (1.54x) while the undisturbed ratio was ~1.1x."""
     cost = ca.cost_rows()
     bound = 1.5 if jit.available() else 2.0
     assert cost["preview-inverse"] <= bound * cost["adaptive"], cost

@@ -55,10 +55,11 @@ def _loading():
     return LoadingSystem(DT, TAU, lag=("first", 0.015), noise_std=2e3, seed=5)
 
 
-def run_case(key):
-    """(commands, estimates every 25th exchange) of a case in an open loop with a noisy lagged loading system."""
+def run_case(key, **extra):
+    """(commands, estimates every 25th exchange) of a case in an open loop with a noisy lagged loading system
+    (``extra``: more parameters of the compensator)."""
     name, kw = CASES[key]
-    kw = dict(kw)
+    kw = {**kw, **extra}
     ident = None
     if kw.pop("identification", True) is not None:
         c = _band(1500, 5.0, 11, 7e5, 1e5)
@@ -97,16 +98,27 @@ def pins():
     return dict(np.load(PINS))
 
 
-@pytest.mark.parametrize("path", ["compiled", "numpy"])
+@pytest.mark.parametrize("path", ["compiled", "numpy", "compiled=False"])
 @pytest.mark.parametrize("key", list(CASES))
 def test_adaptive_reproduces_main(pins, key, path, monkeypatch):
+    """``numpy``: numba's kernels gone (as with RTHM_MJ_NUMBA=0); ``compiled=False``: the compensator's own switch
+    to its numpy path (what ``cost_rows`` times as the default before issue 9)."""
     if path == "compiled" and rls_jit.KERNELS is None:
         pytest.skip("numba switched off (RTHM_MJ_NUMBA=0): the numpy path runs alone")
     if path == "numpy":
         monkeypatch.setattr(rls_jit, "KERNELS", None)
-    cs, est = run_case(key)
+    cs, est = run_case(key, **({"compiled": False} if path == "compiled=False" else {}))
     assert _close(cs, pins[f"{key}/commands"]) == 0
     assert _close(est, pins[f"{key}/estimates"]) == 0
+
+
+def test_compiled_false_runs_the_numpy_path_alone_and_is_checked():
+    ls = make_compensator("adaptive", dt=DT, tau=TAU, estimator="ls", compiled=False)
+    assert ls._kernels is None and ls._rls._kernel is None and ls._ar._kernel is None
+    iv = make_compensator("adaptive", dt=DT, tau=TAU, estimator="iv", compiled=False)
+    assert iv._kernels is None and iv._rls._kernels is None and iv._rls.ls._kernel is None
+    with pytest.raises(ValueError, match="compiled must be true or false"):
+        make_compensator("adaptive", dt=DT, tau=TAU, compiled="no")
 
 
 def test_cases_reach_the_guards(pins):

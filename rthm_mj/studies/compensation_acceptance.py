@@ -146,11 +146,14 @@ def as_built_rows(lc: int = 2, compensator: str = "preview-inverse", duration_fu
 
 
 #: the compensators timed by ``cost_rows``: name -> (compensator, parameters). "adaptive" is the default before
-#: issue 9 as it was (least-squares RLS: ``estimator="ls"`` keeps it bit for bit), the baseline of the 1.5x target;
-#: "adaptive-iv" the adaptive compensator's present default (instrumental variables)
+#: issue 9 as it was then, the baseline of the 1.5x target: least-squares RLS on the numpy path (the compiled
+#: kernels of 2026-12-22 give the same numbers ~100 us an exchange faster: "adaptive-ls"); "adaptive-iv" the same
+#: with instrumental variables (``estimator="iv"``; this row ran least squares until 2026-12-22, its parameters
+#: had been left empty)
 COST_ROWS = {
-    "adaptive": ("adaptive", {"estimator": "ls"}),
-    "adaptive-iv": ("adaptive", {}),
+    "adaptive": ("adaptive", {"estimator": "ls", "compiled": False}),
+    "adaptive-ls": ("adaptive", {"estimator": "ls"}),
+    "adaptive-iv": ("adaptive", {"estimator": "iv"}),
     "preview-inverse": ("preview-inverse", {}),
 }
 
