@@ -1,4 +1,5 @@
-"""Delay compensators for force-controlled hybrid tests: pure discrete-time numerics (numpy/scipy only).
+"""Delay compensators for force-controlled hybrid tests: pure discrete-time numerics (numpy/scipy; the adaptive
+compensator's per-exchange work also compiled by numba where it runs, ``rls_jit``, its numpy path the reference).
 
 A lab can call these from its own loop; nothing here knows MuJoCo, aerodynamics or scaling.
 Timing convention: ``command(desired_next=f(i+1), measured=m(i)) -> c(i+1)``; see compensation.base.
