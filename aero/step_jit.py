@@ -100,8 +100,7 @@ def _make_step_loads(callees: str):
             # vy = (st u + ct w) sin_psi; vy += cos_psi v; vy += omega omega_r
             vy[i] = ((st * ur + ct * ww) * s + c * vv) + omega * omega_r[i]
             theta[i] = twist[i] + pitch  # RotorBEM.loads: theta = _twist + pitch
-        (live, fixed, n_loss, neg_c, sig4, kf, inv_step, n_cells, off, off_all, table, tan_ind) = bem[:12]
-        (chord, chord_all, w_thrust, w_torque, w_thrust_all, w_torque_all, rho) = bem[12:]
+        # ``bem`` is ``JitKernel.consts``, in the order of ``_warm_step``'s constants (as ``JitKernel.warm_loads``)
         return _warm_step(
             vx,
             vy,
@@ -109,25 +108,7 @@ def _make_step_loads(callees: str):
             phi_prev,
             slope_prev,
             has_slope,
-            live,
-            fixed,
-            n_loss,
-            neg_c,
-            sig4,
-            kf,
-            inv_step,
-            n_cells,
-            off,
-            off_all,
-            table,
-            tan_ind,
-            chord,
-            chord_all,
-            w_thrust,
-            w_torque,
-            w_thrust_all,
-            w_torque_all,
-            rho,
+            *bem,
             PHI_EPS,
             maxit,
             phi_out,
