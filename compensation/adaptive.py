@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from rthm_mj.compensation import rls_jit
-from rthm_mj.compensation.base import Compensator, check_int, check_positive, check_range
+from rthm_mj.compensation.base import Compensator, check_bool, check_int, check_positive, check_range
 from rthm_mj.compensation.instrumental import InstrumentalVariables, instrumental_start
 from rthm_mj.compensation.polynomial import lagrange_extrapolation_coefficients, noise_gain
 from rthm_mj.compensation.prefilter import LowPass
@@ -209,9 +209,7 @@ class AdaptiveCompensator(Compensator):
         **limits,
     ):
         super().__init__(dt, tau, **limits)
-        if not isinstance(compiled, bool):
-            raise ValueError(f"compiled must be true or false, got {compiled!r}")
-        self.compiled = compiled
+        self.compiled = check_bool("compiled", compiled)
         po = self._past_output_default if past_output is None else past_output
         if po not in ("model", "measured"):
             raise ValueError(f"past_output must be 'model' or 'measured', got {past_output!r}")
@@ -244,9 +242,7 @@ class AdaptiveCompensator(Compensator):
         self.ar_order = check_int("ar_order", ar_order, 1, 32)
         self.ar_forgetting = check_range("ar_forgetting", ar_forgetting, 0.9, 1.0)
         self.ar_warmup = check_int("ar_warmup", ar_warmup, 0)
-        if not isinstance(adapt, bool):
-            raise ValueError(f"adapt must be true or false, got {adapt!r}")
-        self.adapt = adapt
+        self.adapt = check_bool("adapt", adapt)
         self.predictor_window = (
             self.predictor_order + 1
             if predictor_window is None

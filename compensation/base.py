@@ -41,6 +41,13 @@ def check_range(name: str, value, lo: float, hi: float):
     return v
 
 
+def check_bool(name: str, value) -> bool:
+    """Return ``value`` if it is True or False, else raise ValueError naming the field."""
+    if not isinstance(value, bool):
+        raise ValueError(f"{name} must be true or false, got {value!r}")
+    return value
+
+
 def check_int(name: str, value, lo: int, hi: int | None = None) -> int:
     """Return ``value`` as int if it is an integer in [lo, hi], else raise ValueError naming the range."""
     if (

@@ -82,7 +82,7 @@ class InstrumentalVariables:
             n, forgetting, theta0=theta_ls0, P0=P_ls0, trace_max=trace_max, compiled=compiled
         )
         # the compiled moments and solve (rls_jit: the same arithmetic), or None: the numpy path
-        self._kernels = rls_jit.KERNELS if compiled and rls_jit.KERNELS is not None else None
+        self._kernels = rls_jit.KERNELS if compiled else None
         self.n = self.ls.n
         self.forgetting = self.ls.forgetting
         self.ridge = check_range("ridge", ridge, 1e-300, 1e-3)

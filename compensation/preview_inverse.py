@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from rthm_mj.compensation.base import Compensator, check_int, check_range
+from rthm_mj.compensation.base import Compensator, check_bool, check_int, check_range
 from rthm_mj.compensation.loading_fit import delay_of, dominant_mode_hz
 from rthm_mj.compensation.loading_model import LEAD_SEARCH, choose_lead, fit_stable
 from rthm_mj.compensation.preview_inverse_linear import LookAheadFilter, lookahead_filter
@@ -128,9 +128,8 @@ class PreviewInverseCompensator(Compensator):
         self.nb = check_int("nb", nb, 0, 30)
         self.na = check_int("na", na, 0, 30)
         nk_fixed = None if nk is None or nk == "auto" else check_int("nk", nk, 0, 20)
-        for flag, value in (("refresh", refresh), ("adapt_timing", adapt_timing)):
-            if not isinstance(value, bool):
-                raise ValueError(f"{flag} must be true or false, got {value!r}")
+        check_bool("refresh", refresh)
+        check_bool("adapt_timing", adapt_timing)
         if broadband is None:
             raise ValueError("preview-inverse needs a broadband identification record (command, measured, offset_N)")
         u, y = _record(broadband)
