@@ -9,17 +9,18 @@ holds it); what it saves is the ~40 Python and numpy calls on 57-element arrays 
 of a step. The sines and cosines of the element azimuths stay numpy's (``AeroSubstructure._loads_now``): numpy's
 SIMD sin/cos need not round as the C library's that compiled code calls.
 
-Where anything is not the plain case (a point outside the grid or the record, a live element without windmill
-inflow, a previous root outside Ning's first interval, a secant that does not converge), the kernel returns no
-result and the substructure's own path runs instead: it names the error or runs the bracketed solve, and counts
-what it counts, as without the compiled step.
+Where the warm step does not apply (a live element without windmill inflow, a previous root outside Ning's first
+interval) or does not converge, the kernel runs the bracketed solve and its loads itself (``bem.fallback_jit``,
+the same numbers as ``RotorBEM.loads``' own fallback) and counts what that counts. Where the case is not plain
+at all (a point outside the grid or the record; no bracket), it returns no result and the substructure's own path
+runs instead: it names the error, as without the compiled step.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from rthm_mj.aero.bem import jit, solver
+from rthm_mj.aero.bem import bracket_jit, fallback_jit, jit, residual, solver
 from rthm_mj.aero.bem.residual import PHI_EPS
 from rthm_mj.aero.compiled import available, njit, sources_digest
 from rthm_mj.aero.wind import gather
@@ -29,6 +30,7 @@ from rthm_mj.aero.wind.field import WindField
 NOT_PLAIN = -10
 
 _warm_step = jit._warm_step
+_fallback = fallback_jit.fallback
 _gather_x3 = gather.gather_x3
 
 
@@ -63,6 +65,7 @@ def _make_step_loads(callees: str):
         slope_prev,
         has_slope,
         bem,
+        fb,
         maxit,
         pts,
         uvw,
@@ -73,8 +76,11 @@ def _make_step_loads(callees: str):
         ft_out,
         slope_out,
     ):
-        """(status, passes, thrust, torque) of one step: status 1 solved (``bem.jit._warm_step``'s outputs filled),
-        ``NOT_PLAIN``, or the warm step's own 0 / -1. ``geo`` rows: x0, x_cos, y_sin, z0, z_cos, omega r cos(precone),
+        """(status, passes, thrust, torque, warm status, bracket calls, slope_ok) of one step: status 1 solved
+        (the outputs filled), ``NOT_PLAIN``, or the warm step's own 0 / -1 where the bracketed fallback did not
+        solve it either. Warm status: 1 the warm step solved it (``bem.jit._warm_step``), else its 0 / -1 and the
+        fallback (``bem.fallback_jit``) solved it with that many residual calls, its slope valid where slope_ok;
+        passes: the warm step's. ``geo`` rows: x0, x_cos, y_sin, z0, z_cos, omega r cos(precone),
         twist; ``coef``: the five n and two e_t coefficients of ``ElementPoints``; ``pts`` (3, n) and ``uvw`` (3, n)
         scratch for the points and the wind, ``flow`` (3, n) for vx, vy, theta."""
         _ = callees  # a closure cell: numba's cache key holds it
@@ -86,7 +92,7 @@ def _make_step_loads(callees: str):
             y[i] = y_sin[i] * sin_psi[i]  # y = _y_sin * sin_psi
             z[i] = z_cos[i] * cos_psi[i] + z0e[i]  # z = _z_cos * cos_psi; z += _z0
         if _gather_x3(u, v, w, t, offset, mean, dt, periodic, x, y, z, y0, dy, z0, dz, ny, nz, tol, uvw) != -1:
-            return NOT_PLAIN, 0, 0.0, 0.0
+            return NOT_PLAIN, 0, 0.0, 0.0, NOT_PLAIN, 0, False
         n0, n_cos, n_y, n_z0, n_zcos, st, ct = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
         vx, vy, theta = flow[0], flow[1], flow[2]
         # a WindField's samples are finite (its data is, checked when it is made and read-only; the weights are
@@ -101,7 +107,7 @@ def _make_step_loads(callees: str):
             vy[i] = ((st * ur + ct * ww) * s + c * vv) + omega * omega_r[i]
             theta[i] = twist[i] + pitch  # RotorBEM.loads: theta = _twist + pitch
         # ``bem`` is ``JitKernel.consts``, in the order of ``_warm_step``'s constants (as ``JitKernel.warm_loads``)
-        return _warm_step(
+        status, passes, thrust, torque = _warm_step(
             vx,
             vy,
             theta,
@@ -117,11 +123,27 @@ def _make_step_loads(callees: str):
             ft_out,
             slope_out,
         )
+        if status == 1:
+            return 1, passes, thrust, torque, 1, 0, True
+        # RotorBEM.loads: the warm step declined (0) or did not converge (-1): the bracketed solve and its loads
+        # (``fallback_jit``; ``fb`` is ``JitKernel.fallback_consts``), warm from the previous roots
+        done, calls, slope_ok, thrust, torque = _fallback(
+            vx, vy, theta, True, phi_prev, *bem, *fb, phi_out, phi_state_out, fn_out, ft_out, slope_out
+        )
+        if done != 1:
+            return status, passes, 0.0, 0.0, status, 0, False
+        return 1, passes, thrust, torque, status, calls, slope_ok
 
     return _step_loads
 
 
-step_loads = njit(_make_step_loads(sources_digest(jit, gather))) if available() else None
+#: the files whose kernels and constants the step calls into (its own cache key, ``rthm_mj.aero.compiled``)
+CALLEE_SOURCES = (jit, gather, fallback_jit, bracket_jit, residual, solver)
+step_loads = (
+    njit(_make_step_loads(sources_digest(*CALLEE_SOURCES)))
+    if available() and fallback_jit.fallback is not None
+    else None
+)
 
 
 class CompiledStep:
@@ -147,6 +169,7 @@ class CompiledStep:
             *wind._grid_args,
         )
         self.bem = k.consts
+        self.fb = k.fallback_consts
         self._empty_slope = k._empty_slope
         self.pts = np.empty((3, n))
         self.uvw = np.empty((3, n))
@@ -175,7 +198,7 @@ class CompiledStep:
         has = slope_prev is not None
         phi_state = np.empty(self.phi.size)
         slope = np.empty(self.n_live)
-        status, passes, thrust, torque = step_loads(
+        status, passes, thrust, torque, warm_status, calls, slope_ok = step_loads(
             sin_psi,
             cos_psi,
             t,
@@ -189,6 +212,7 @@ class CompiledStep:
             slope_prev if has else self._empty_slope,
             has,
             self.bem,
+            self.fb,
             solver.SECANT_MAXIT,
             self.pts,
             self.uvw,
@@ -201,7 +225,13 @@ class CompiledStep:
         )
         if status != 1:
             return None
-        rotor.n_residual_evals += passes
         rotor.phi = phi_state
-        rotor._slope = slope
+        if warm_status == 1:
+            rotor.n_residual_evals += passes
+            rotor._slope = slope
+            return thrust, torque
+        # counted as RotorBEM.loads counts its warm try and bracketed fallback (the slope: two residual passes)
+        rotor.n_residual_evals += passes + calls + (2 if slope_ok else 0)
+        rotor.n_secant_fallbacks += warm_status == -1
+        rotor._slope = slope if slope_ok else None
         return thrust, torque

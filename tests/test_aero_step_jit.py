@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from rthm_mj.aero import step_jit
-from rthm_mj.aero.bem import RotorBEM, jit, solver
+from rthm_mj.aero.bem import RotorBEM, bracket_jit, fallback_jit, jit, residual, solver
 from rthm_mj.aero.compiled import sources_digest
 from rthm_mj.aero.substructure import AeroSubstructure
 from rthm_mj.aero.turbine import load_turbine
@@ -103,15 +103,25 @@ def test_a_rotor_larger_than_the_grid_is_named_as_without_the_compiled_step(turb
 
 
 @needs_numba
-def test_where_the_secant_needs_the_bracketed_solve_the_python_path_takes_over(turbine, field, monkeypatch):
+def test_where_the_secant_needs_the_bracketed_solve_the_compiled_step_solves_it_as_the_python_path(
+    turbine, field, monkeypatch
+):
+    """The bracketed fallback runs inside the compiled step (``bem.fallback_jit``): the Python path's numbers and
+    counts, and the rotor's own ``loads`` is never called for it."""
     a, b = _twins(turbine, field)
+
+    def no_python_path(*args, **kw):
+        raise AssertionError("the compiled step handed a fallback to RotorBEM.loads")
+
+    monkeypatch.setattr(a.rotor, "loads", no_python_path)
+    maxit = solver.SECANT_MAXIT
     for i in range(20):
         assert a.step(_hub_v(i)) == b.step(_hub_v(i))
     monkeypatch.setattr(solver, "SECANT_MAXIT", 1)  # the warm secant cannot converge: every step falls back
     for i in range(20, 30):
         assert a.step(_hub_v(i)) == b.step(_hub_v(i))
     assert a.rotor.n_secant_fallbacks == b.rotor.n_secant_fallbacks >= 10
-    monkeypatch.undo()
+    monkeypatch.setattr(solver, "SECANT_MAXIT", maxit)
     # a previous root outside Ning's first interval: the warm step declines (status 0), the bracketed solve runs
     for sub in (a, b):
         sub.rotor.phi = sub.rotor.phi.copy()
@@ -144,7 +154,7 @@ def test_the_kernel_cache_key_follows_the_files_it_calls_into():
     """numba invalidates a cached kernel when its own file changes only: the step kernel carries the digest of
     the BEM's and the gather's sources (the files it calls into) in its closure, which numba hashes into its key."""
     cells = [c.cell_contents for c in step_jit.step_loads.py_func.__closure__]
-    assert cells == [sources_digest(jit, gather)]
+    assert cells == [sources_digest(jit, gather, fallback_jit, bracket_jit, residual, solver)]
     other = step_jit._make_step_loads("another digest")
     assert other.__code__.co_code == step_jit.step_loads.py_func.__code__.co_code
     assert sources_digest(jit) != sources_digest(jit, gather)

@@ -335,7 +335,16 @@ class JitKernel:
             np.array(rotor._w_torque),
             float(fk.rho),
         )
+        #: what the compiled bracketed fallback (``fallback_jit``) needs beyond ``consts``: sigma', the tip and
+        #: hub constants and the live mask (1.0 / 0.0) of every element
+        self.fallback_consts = (
+            np.array(rotor._sigma_p),
+            np.array(rotor._tip_c),
+            np.array(rotor._hub_c),
+            rotor._live.astype(float),
+        )
         self._empty_slope = np.zeros(self.live.size)
+        self._empty_phi = np.zeros(n_all)
         self.n_all = n_all
 
     def warm_loads(self, vx, vy, theta, phi_prev, slope_prev):

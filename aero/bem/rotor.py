@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rthm_mj.aero.bem import bracket_jit, jit, solver
+from rthm_mj.aero.bem import bracket_jit, fallback_jit, jit, solver
 from rthm_mj.aero.bem.fast import FastKernel
 from rthm_mj.aero.bem.residual import inflow_residual
 from rthm_mj.aero.polar_table import PolarTable
@@ -311,6 +311,13 @@ class RotorBEM:
             p = self._secant(vx, vy, theta)
             if p is not None:
                 return self._fast.loads(vx, vy, p)
+        if self._jit is not None:  # the bracketed solve and the loads below in one compiled call, where it runs
+            use_prev = warm and self.phi is not None and self.phi.shape == (self._r.size,)
+            out = fallback_jit.fallback_loads(self._jit, vx, vy, theta, use_prev, self.phi)
+            if out is not None:
+                thrust, torque, fn, ft, phi, self.phi, self._slope, calls = out
+                self.n_residual_evals += calls
+                return thrust, torque, fn, ft, phi
         phi = self._solve_bracketed(vx, vy, theta, warm=warm)
         cl, cd = self.table.lookup(phi - theta, self._offsets)
         active = self._live & (vx > 0.0) & (vy > 0.0)
