@@ -172,6 +172,12 @@ def preview_thrust(
         return v0 + a0 * t if w == 0.0 else v0 * math.cos(w * t) + a0 / w * math.sin(w * t)
 
     out = np.empty(len(ks))
+    if ks == [1]:  # one step ahead: the loads of the present state, nothing to advance or put back
+        quick = getattr(sub, "thrust_ahead", None)
+        thrust = None if quick is None else quick(hub_v(1))
+        if thrust is not None:
+            out[0] = thrust
+            return out
     last = len(ks) - 1
     snap = sub.snapshot()
     try:

@@ -190,9 +190,10 @@ class CompiledStep:
             return None
         return cls(points, wind, rotor)
 
-    def loads(self, t, v_hub, omega, pitch, sin_psi, cos_psi):
+    def loads(self, t, v_hub, omega, pitch, sin_psi, cos_psi, commit: bool = True):
         """(thrust N, torque N m) at time ``t`` with the rotor's warm start updated as ``RotorBEM.loads`` does
-        (its phi, slope and evaluation count), or None where the plain case does not hold (nothing changed)."""
+        (its phi, slope and evaluation counts), or None where the plain case does not hold (nothing changed).
+        ``commit=False``: the rotor is left as it was (a look-ahead that a snapshot would put back)."""
         rotor = self.rotor
         slope_prev = rotor._slope
         has = slope_prev is not None
@@ -225,6 +226,8 @@ class CompiledStep:
         )
         if status != 1:
             return None
+        if not commit:
+            return thrust, torque
         rotor.phi = phi_state
         if warm_status == 1:
             rotor.n_residual_evals += passes

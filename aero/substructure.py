@@ -224,6 +224,20 @@ class AeroSubstructure:
         v_hub = self._hub_velocity(hub_velocity_mps)
         return self._loads_now(v_hub, self.drivetrain.omega_rad_s, self.controller.pitch_rad)
 
+    def thrust_ahead(self, hub_velocity_mps: float) -> float | None:
+        """The thrust (N) that ``loads_ahead(hub_velocity_mps)`` gives, with nothing moved (the warm start kept),
+        by the compiled step; None where that does not apply (the look-ahead then takes a snapshot around
+        ``loads_ahead``). The look-ahead of one step (``rthm_mj.aero.preview``) needs no snapshot then."""
+        cs, rotor = self._compiled, self.rotor
+        if cs is None or cs.rotor is not rotor or cs.wind is not self.wind or rotor.phi is None:
+            return None
+        v_hub = self._hub_velocity(hub_velocity_mps)
+        psi = self._psi_offsets + self.drivetrain.azimuth_rad
+        out = cs.loads(
+            self.time_s, v_hub, self.drivetrain.omega_rad_s, self.controller.pitch_rad, np.sin(psi), np.cos(psi), False
+        )
+        return None if out is None else out[0]
+
     def _advance(self, omega: float, torque: float) -> float:
         """Controller and drivetrain over one step under the aerodynamic ``torque``; returns the generator torque."""
         dtr = self.drivetrain

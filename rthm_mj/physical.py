@@ -163,6 +163,12 @@ class PhysicalSubstructure:
             self._motor = m.actuator(names.MOTOR).id
             self._nsample = int(m.actuator_history[self._motor, 0])
             self.force_limit_N = float(m.actuator_ctrlrange[self._motor, 1])
+        # views into MjData's buffers (fixed for its life: mj_resetData works in place), made once instead of at
+        # every exchange (each attribute read of MjData makes a new array object)
+        d = self.data
+        self._sensordata = d.sensordata
+        self._cfrc_seg0 = d.cfrc_int[self._seg0]
+        self._com_seg0 = d.subtree_com[m.body_rootid[self._seg0]]
         self.body_names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, i) for i in range(1, m.nbody))
         self._K = None  # joint-space stiffness, for the static preload (computed on first use)
         self.n_saturated = 0
@@ -262,7 +268,7 @@ class PhysicalSubstructure:
         self._sample()
 
     def _sample(self) -> None:
-        s = self.data.sensordata
+        s = self._sensordata
         f = s[self._adr_cell] if self.attached else self._ideal_N
         x = s[self._adr_disp]
         if self.force_noise_N > 0.0 and self.attached:
@@ -297,11 +303,10 @@ class PhysicalSubstructure:
         nothing. The moment the base exerts on the tower is -M; a static tip force F at height L gives
         M = F L + the gravity (P-delta) share. Needs the acceleration stage (``mj_rnePostConstraint``), which
         the acceleration sensor runs in every forward pass."""
-        m, d = self.model, self.data
         if self._base_point is None:
-            self._base_point = d.xpos[m.body(names.BASE_BODY).id].copy()
-        f = d.cfrc_int[self._seg0]
-        c = d.subtree_com[m.body_rootid[self._seg0]]
+            self._base_point = self.data.xpos[self.model.body(names.BASE_BODY).id].copy()
+        f = self._cfrc_seg0  # views of d.cfrc_int[seg0] and d.subtree_com[root of seg0]
+        c = self._com_seg0
         p = self._base_point
         # y component of tau_c + (c - p) x f_lin, with f = [torque(3), force(3)]
         tau_y = f[1] + (c[2] - p[2]) * f[3] - (c[0] - p[0]) * f[5]

@@ -70,6 +70,33 @@ def test_exact_preview_is_the_thrust_of_a_twin_advanced_for_real(turbine, field,
     assert list(pv) == [real[k - 1] for k in leads]
 
 
+@pytest.mark.parametrize("kind", list(KINDS))
+def test_one_step_look_ahead_needs_no_snapshot_and_gives_the_snapshot_paths_thrust(turbine, field, kind, monkeypatch):
+    """Lead 1 is the loads of the present state: the compiled step computes them without touching the rotor
+    (``AeroSubstructure.thrust_ahead``), so no snapshot is taken; the number is the snapshot path's (``compiled=
+    False``), to the last bit, also where the warm step declines and the bracketed fallback solves it."""
+    a = AeroSubstructure(turbine, field, DT, **KINDS[kind])
+    b = AeroSubstructure(turbine, field, DT, compiled=False, **KINDS[kind])
+
+    def no_snapshot():
+        raise AssertionError("a one-step look-ahead took a snapshot")
+
+    monkeypatch.setattr(a, "snapshot", no_snapshot)
+    for i in range(40):
+        assert a.step(_hub_v(i)) == b.step(_hub_v(i))
+        if i == 20:  # a previous root outside Ning's first interval: the fallback solves the look-ahead
+            for sub in (a, b):
+                sub.rotor.phi = sub.rotor.phi.copy()
+                sub.rotor.phi[7] = -0.2
+        before = {name: _copy_state(o) for name, o in RotorSnapshot._objects(a).items()}
+        pa = a.preview([1], _hub_v(i), 0.3, mode_hz=0.3)
+        pb = b.preview([1], _hub_v(i), 0.3, mode_hz=0.3)
+        assert list(pa) == list(pb)
+        after = {name: _copy_state(o) for name, o in RotorSnapshot._objects(a).items()}
+        assert all(not _moved(before[k], after[k]) for k in before), "the look-ahead moved the rotor's state"
+    assert a.rotor.n_residual_evals == b.rotor.n_residual_evals
+
+
 def _values(obj) -> dict:
     """Every value attribute of ``obj`` (the generic scan), arrays copied."""
     return _copy_state(obj)
