@@ -181,6 +181,10 @@ def main(argv=None) -> int:
             f"{m['table_cpu_s'] / args.cores:.1f} s"
         )
     print(f"physics exchange median {m['test_loop_physics_exchange_median_us']:.0f} us (20 MuJoCo steps)")
+    print(
+        f"one exchange: median {m['test_loop_exchange_median_ms']:.3f} ms, p99 {m['test_loop_exchange_p99_ms']:.3f}"
+        f" ms, max {m['test_loop_exchange_max_ms']:.3f} ms (the deadline a hard real-time link must meet)"
+    )
     return 0
 
 

@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 from rthm_mj.compensation.base import Compensator, check_bool, check_int, check_range
+from rthm_mj.compensation.compiled import available, njit
 from rthm_mj.compensation.loading_fit import delay_of, dominant_mode_hz
 from rthm_mj.compensation.loading_model import LEAD_SEARCH, choose_lead, fit_stable
 from rthm_mj.compensation.preview_inverse_linear import LookAheadFilter, lookahead_filter
@@ -47,6 +48,56 @@ def _causal_cubic(d: float) -> np.ndarray:
             if m != j:
                 w[j] *= (-d - nodes[m]) / (nodes[j] - nodes[m])
     return w
+
+
+_causal_cubic_kernel = njit(_causal_cubic)
+
+
+@njit
+def _step_kernel(buf, ints, g_rev, raw, delay, weights, ahead, leads, has_ahead, desired_next, lead, timed, offset):
+    """``PreviewInverseCompensator._step``'s numpy path after the timing estimator's ``measured`` (the caller's),
+    compiled: the state arrays in place (``ints``: [pos]; ``delay``: [the delay the correction's ``weights`` were
+    made for]), the raw command returned. ``offset``: the timing estimator's ``offset_steps``."""
+    n = buf.size // 2
+    pos = ints[0]
+    if pos < 0:  # first call: the past and the gap hold the present desired force
+        buf[:] = desired_next
+        pos = 0
+    pos = (pos + 1) % n
+    ints[0] = pos
+    ok = has_ahead
+    if ok:
+        total = 0.0
+        for v in ahead:
+            total += v
+        ok = math.isfinite(total)
+    if not ok:
+        k = pos % n
+        buf[k] = desired_next
+        buf[k + n] = desired_next
+    else:
+        for j in range(leads.size):
+            k = (pos - (lead - leads[j])) % n
+            buf[k] = ahead[j]
+            buf[k + n] = ahead[j]
+    k = (pos - lead) % n
+    buf[k] = desired_next
+    buf[k + n] = desired_next
+    start = (pos + 1) % n
+    out = np.dot(g_rev, buf[start : start + n])
+    if not timed:
+        return out
+    for j in range(raw.size - 1, 0, -1):
+        raw[j] = raw[j - 1]
+    raw[0] = out
+    d = -offset
+    if d <= 0.0:
+        return out
+    if d != delay[0]:
+        delay[0] = d
+        weights[:] = _causal_cubic_kernel(d - int(d))
+    k = int(d)
+    return np.dot(weights, raw[k : k + 4])
 
 
 def _record(broadband):
@@ -98,6 +149,10 @@ class PreviewInverseCompensator(Compensator):
         stable if it is not (``loading_model.fit_stable``; ``fit_info`` says how).
     adapt_timing : follow the rig's timing error against the model online (``timing_adapt``: dead band 1.5 ms,
         at most 0.3 ms per second of test) and shift the inverse by it. Default true.
+    compiled : True (default): the per-exchange step (the target ring, the inverse's product, the timing estimate
+        and its correction) by compiled kernels where numba runs (``compensation.compiled``: the numpy path's
+        arithmetic and order, the products by the same BLAS calls; ~5 instead of ~45 us an exchange); False: the
+        numpy path, the reference ``tests/test_comp_preview_inverse_jit.py`` compares it with.
     """
 
     name = "preview-inverse"
@@ -116,6 +171,7 @@ class PreviewInverseCompensator(Compensator):
         nk="auto",
         refresh: bool = False,
         adapt_timing: bool = True,
+        compiled: bool = True,
         force_limit=None,
         rate_limit=None,
     ):
@@ -130,6 +186,7 @@ class PreviewInverseCompensator(Compensator):
         nk_fixed = None if nk is None or nk == "auto" else check_int("nk", nk, 0, 20)
         check_bool("refresh", refresh)
         check_bool("adapt_timing", adapt_timing)
+        self.compiled = check_bool("compiled", compiled) and available()
         if broadband is None:
             raise ValueError("preview-inverse needs a broadband identification record (command, measured, offset_N)")
         u, y = _record(broadband)
@@ -166,7 +223,9 @@ class PreviewInverseCompensator(Compensator):
         self.preview_mode_hz = dominant_mode_hz(self.model, self.dt)
         self._timing = None
         if adapt_timing:
-            self._timing = TimingEstimator(self.model, self.offset, lowest=-MAX_TIMING_DELAY, highest=0.0)
+            self._timing = TimingEstimator(
+                self.model, self.offset, lowest=-MAX_TIMING_DELAY, highest=0.0, compiled=self.compiled
+            )
         self.reset()
 
     def _inverse(self, lead: int) -> tuple[np.ndarray, float]:
@@ -210,18 +269,23 @@ class PreviewInverseCompensator(Compensator):
     def _reset(self) -> None:
         n = self.taps
         self._buf = np.full(2 * n, math.nan)
-        self._pos = -1  # index of F_{i+1+D} (the newest target)
+        # in arrays, for the compiled step to update in place: the index of F_{i+1+D} (the newest target; -1 before
+        # the first call); the delay the timing correction's weights were made for, and the weights
+        self._ints = np.array([-1], dtype=np.int64)
+        self._delay = np.zeros(1)
+        self._weights = _causal_cubic(0.0)
         self._ahead = None
         self._g_rev = self.g[::-1].copy()
         self._raw = np.zeros(8)  # the inverse's newest outputs, newest first (for the timing correction)
-        self._delay_w = (0.0, _causal_cubic(0.0))  # the correction's weights, for the delay they were made for
+        self._leads = np.asarray(self.preview_leads, dtype=np.int64)
+        self._no_ahead = np.empty(0)
         if self._timing is not None:
             self._timing.reset()
 
     def _put(self, back: int, value: float) -> None:
         """Write target ``value`` at ``back`` samples before the newest."""
         n = self.taps
-        k = (self._pos - back) % n
+        k = (int(self._ints[0]) - back) % n
         self._buf[k] = value
         self._buf[k + n] = value
 
@@ -236,13 +300,24 @@ class PreviewInverseCompensator(Compensator):
     def _step(self, desired_next: float, measured: float, measured_ok: bool) -> float:
         ahead = self._ahead
         self._ahead = None
+        if self.compiled:
+            timing = self._timing
+            if timing is not None and self._ints[0] >= 0:  # m_i answers the command sent at the last call
+                timing.measured(measured if measured_ok else math.nan)
+            has = ahead is not None
+            return _step_kernel(
+                self._buf, self._ints, self._g_rev, self._raw, self._delay, self._weights,
+                ahead if has else self._no_ahead, self._leads, has, desired_next, self.lead_steps,
+                timing is not None, 0.0 if timing is None else timing.offset_steps,
+            )  # fmt: skip
         n, D = self.taps, self.lead_steps
-        if self._pos < 0:  # first call: the past and the gap hold the present desired force (start at rest)
+        pos = int(self._ints[0])
+        if pos < 0:  # first call: the past and the gap hold the present desired force (start at rest)
             self._buf.fill(desired_next)
-            self._pos = 0
+            pos = 0
         elif self._timing is not None:  # m_i answers the command sent at the last call
             self._timing.measured(measured if measured_ok else math.nan)
-        self._pos = (self._pos + 1) % n
+        pos = self._ints[0] = (pos + 1) % n
         # every preview finite (a NaN or an infinity makes the sum non-finite: one reduction checks all, 1.3 instead
         # of 3.3 us for np.all(np.isfinite(...)) on one value)
         ok = ahead is not None and math.isfinite(float(ahead.sum()))
@@ -252,7 +327,7 @@ class PreviewInverseCompensator(Compensator):
             for lead, value in zip(self.preview_leads, ahead, strict=True):
                 self._put(D - lead, float(value))
         self._put(D, desired_next)  # the real f_{i+1} replaces its preview
-        start = (self._pos + 1) % n
+        start = (pos + 1) % n
         raw = float(np.dot(self._g_rev, self._buf[start : start + n]))
         if self._timing is None:
             return raw
@@ -261,10 +336,11 @@ class PreviewInverseCompensator(Compensator):
         d = -self._timing.offset_steps  # the rig is faster than the model by d exchanges: send the command later
         if d <= 0.0:
             return raw
-        if d != self._delay_w[0]:
-            self._delay_w = (d, _causal_cubic(d - int(d)))
+        if d != self._delay[0]:
+            self._delay[0] = d
+            self._weights = _causal_cubic(d - int(d))
         k = int(d)
-        return float(np.dot(self._delay_w[1], self._raw[k : k + 4]))
+        return float(np.dot(self._weights, self._raw[k : k + 4]))
 
     def _commit(self, command: float) -> None:
         if self._timing is not None:

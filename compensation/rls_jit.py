@@ -11,36 +11,17 @@ elsewhere they may differ in the summation order of the products, by round-off: 
 them to 1e-12 relative. The numpy paths stay the reference; with ``RTHM_MJ_NUMBA=0`` (or without numba)
 ``KERNELS`` is None and they run alone.
 
-numba is switched as in ``rthm_mj.aero.compiled`` (the same ``RTHM_MJ_NUMBA`` variable, the same options: cached
-on disk, no GIL, compiled in memory where no cache directory is writable); the gate is repeated here because
-compensation imports nothing of ours outside itself (tests/test_import_graph.py).
+numba is switched and its options set in ``compensation.compiled`` (``RTHM_MJ_NUMBA``, as in ``rthm_mj.aero``).
 """
 
 from __future__ import annotations
 
 import math
-import os
 from typing import NamedTuple
 
 import numpy as np
 
-try:  # the numpy paths are complete without it
-    if os.environ.get("RTHM_MJ_NUMBA", "1") == "0":
-        raise ImportError("disabled by RTHM_MJ_NUMBA=0")
-    import numba
-except ImportError:  # pragma: no cover - exercised with RTHM_MJ_NUMBA=0
-    numba = None
-
-
-def njit(fn):
-    """``fn`` compiled (nopython, no GIL, cached where a cache directory is writable); ``fn`` itself without numba."""
-    if numba is None:
-        return fn
-    try:
-        return numba.njit(cache=True, nogil=True)(fn)
-    except RuntimeError:  # "cannot cache function ...: no locator available": no writable cache directory
-        return numba.njit(cache=False, nogil=True)(fn)
-
+from rthm_mj.compensation.compiled import njit, numba
 
 #: what ``rls_update`` returns as its second value
 OK, RESET, CLIPPED = 0, 1, 2

@@ -18,7 +18,9 @@ and does not bias the minimum (no errors-in-variables bias, unlike an RLS that r
 What the compensator applies (``offset_steps``) follows the estimate slowly and only where it matters: zero
 while the estimate lies within ``DEAD_BAND_STEPS`` of zero (a correct identification changes nothing), then
 towards the estimate by at most ``RATE_STEPS`` per exchange, and only after ``WARMUP`` exchanges.
-Pure numerics (numpy).
+Pure numerics: numpy, and the same two steps compiled (``_sent_kernel``, ``_measured_kernel``: numba where it runs,
+``compensation.compiled``) in the numpy path's arithmetic and order, the products by the same BLAS calls
+(``tests/test_comp_preview_inverse_jit.py`` compares the two).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import math
 
 import numpy as np
 
+from rthm_mj.compensation.compiled import available, njit
 from rthm_mj.compensation.loading_fit import RationalModel
 
 #: trial shifts (exchanges): +-2 covers a 20 % change of a loop delay of up to 10 exchanges (100 ms at 100 Hz)
@@ -74,71 +77,162 @@ def _interpolation_matrix() -> np.ndarray:
 _W = _interpolation_matrix()
 
 
+@njit
+def _sent_kernel(b, a1, u, y, yh, ints, offset, command):
+    """``TimingEstimator.sent``'s numpy path, compiled (the state arrays in place; ``ints``: [iu, iy, n])."""
+    nb, na = b.size, a1.size
+    iu = (ints[0] - 1) % nb
+    ints[0] = iu
+    v = command - offset
+    u[iu] = v
+    u[iu + nb] = v
+    yv = np.dot(b, u[iu : iu + nb])
+    if na:
+        iy = ints[1]
+        yv -= np.dot(a1, y[iy : iy + na])
+        iy = (iy - 1) % na
+        ints[1] = iy
+        y[iy] = yv
+        y[iy + na] = yv
+    for j in range(yh.size - 1):
+        yh[j] = yh[j + 1]
+    yh[yh.size - 1] = yv + offset
+
+
+@njit
+def _minimum_kernel(J):
+    """``TimingEstimator._minimum``, compiled."""
+    k = np.argmin(J)
+    if k == 0 or k == J.size - 1:
+        return GRID[k]
+    den = J[k - 1] - 2.0 * J[k] + J[k + 1]
+    h = GRID[1] - GRID[0]
+    frac = 0.5 * (J[k - 1] - J[k + 1]) / den if den > 0.0 else 0.0
+    return GRID[k] + h * min(max(frac, -0.5), 0.5)
+
+
+@njit
+def _measured_kernel(m, yh, J, r, ints, floats, value, lam, lowest, highest):
+    """``TimingEstimator.measured``'s numpy path, compiled (``floats``: [estimate_steps, offset_steps]; ``r``:
+    scratch of the grid's size)."""
+    for j in range(m.size - 1):
+        m[j] = m[j + 1]
+    m[m.size - 1] = value
+    mv = m[0]
+    n = ints[2] + 1
+    ints[2] = n
+    if n <= _BACK + 2 or not math.isfinite(mv):
+        return
+    np.dot(_W, yh, r)
+    for j in range(J.size):
+        rj = mv - r[j]
+        J[j] *= lam
+        J[j] += rj * rj
+    if n < WARMUP:
+        return
+    if n % SEARCH_EVERY == 0:
+        floats[0] = _minimum_kernel(J)
+    est = floats[0]
+    target = est if abs(est) > DEAD_BAND_STEPS else 0.0
+    target = min(max(target, lowest), highest)
+    step = min(max(target - floats[1], -RATE_STEPS), RATE_STEPS)
+    floats[1] += step
+
+
 class TimingEstimator:
     """The model's prediction on the commands sent, and the timing error of the rig against it.
 
     Call ``sent(c)`` with every command actually sent (c_k, identification pairing of ``rthm_mj.identify``) and
     ``measured(m)`` with the load-cell reading m_k that ends the same exchange, in the order c_1, m_1, c_2, m_2,
     ... (a missing measurement: ``measured(nan)``, skipped). ``offset`` is the preload the model's deviations are
-    taken about (the record's offset); the applied correction ``offset_steps`` stays within [lowest, highest]."""
+    taken about (the record's offset); the applied correction ``offset_steps`` stays within [lowest, highest].
+    ``compiled``: both steps by the compiled kernels where numba runs (the same arithmetic); False: numpy."""
 
-    def __init__(self, model: RationalModel, offset: float, *, lowest: float = -2.0, highest: float = 2.0):
+    def __init__(
+        self, model: RationalModel, offset: float, *, lowest: float = -2.0, highest: float = 2.0, compiled=True
+    ):
         self.b = np.concatenate([np.zeros(model.nk), np.asarray(model.b, float)])
         self.a1 = np.asarray(model.a, float)[1:] / float(model.a[0])
         self.b = self.b / float(model.a[0])
         self.offset = float(offset)
         self.lowest, self.highest = float(lowest), float(highest)
+        self.compiled = bool(compiled) and available()
         self.reset()
 
     def reset(self) -> None:
         nb, na = self.b.size, self.a1.size
-        self._u = np.zeros(2 * nb)  # doubled rings, newest first when read from _iu
-        self._iu = 0
+        self._u = np.zeros(2 * nb)  # doubled rings, newest first when read from their start index
         self._y = np.zeros(2 * max(na, 1))
-        self._iy = 0
         self._yh = np.zeros(_BACK + 3)  # the newest predictions, oldest first
         self._m = np.full(_BACK + 1, math.nan)  # the newest measurements, oldest first
         self._J = np.zeros(GRID.size)
+        self._r = np.empty(GRID.size)
         self._lam = 1.0 - 1.0 / WINDOW
-        self.n = 0
-        self.estimate_steps = 0.0
-        self.offset_steps = 0.0
+        self._ints = np.zeros(3, dtype=np.int64)  # the rings' start indices iu, iy and the readings counted n
+        self._floats = np.zeros(2)  # estimate_steps, offset_steps
+
+    @property
+    def n(self) -> int:
+        """Readings counted (``measured`` calls)."""
+        return int(self._ints[2])
+
+    @property
+    def estimate_steps(self) -> float:
+        """The latest estimate of the rig's timing error against the model (exchanges; < 0: the rig is faster)."""
+        return float(self._floats[0])
+
+    @property
+    def offset_steps(self) -> float:
+        """The correction applied (exchanges): follows the estimate outside the dead band, rate-limited."""
+        return float(self._floats[1])
 
     def sent(self, command: float) -> None:
         """The command of the next exchange, as sent; advances the model's prediction by one exchange."""
+        if self.compiled:
+            _sent_kernel(self.b, self.a1, self._u, self._y, self._yh, self._ints, self.offset, float(command))
+            return
         nb, na = self.b.size, self.a1.size
-        self._iu = (self._iu - 1) % nb
+        iu = self._ints[0] = (int(self._ints[0]) - 1) % nb
         u = float(command) - self.offset
-        self._u[self._iu] = u
-        self._u[self._iu + nb] = u
-        y = float(np.dot(self.b, self._u[self._iu : self._iu + nb]))
+        self._u[iu] = u
+        self._u[iu + nb] = u
+        y = float(np.dot(self.b, self._u[iu : iu + nb]))
         if na:
-            y -= float(np.dot(self.a1, self._y[self._iy : self._iy + na]))
-            self._iy = (self._iy - 1) % na
-            self._y[self._iy] = y
-            self._y[self._iy + na] = y
+            iy = int(self._ints[1])
+            y -= float(np.dot(self.a1, self._y[iy : iy + na]))
+            iy = self._ints[1] = (iy - 1) % na
+            self._y[iy] = y
+            self._y[iy + na] = y
         self._yh[:-1] = self._yh[1:]
         self._yh[-1] = y + self.offset
 
     def measured(self, value: float) -> None:
         """The load-cell reading that ends the exchange of the last ``sent`` command."""
+        if self.compiled:
+            _measured_kernel(
+                self._m, self._yh, self._J, self._r, self._ints, self._floats, float(value), self._lam,
+                self.lowest, self.highest,
+            )  # fmt: skip
+            return
         self._m[:-1] = self._m[1:]
         self._m[-1] = value
         m = self._m[0]  # the reading _BACK exchanges ago: its neighbourhood +-2 is predicted
-        self.n += 1
-        if self.n <= _BACK + 2 or not math.isfinite(m):
+        self._ints[2] += 1
+        n = int(self._ints[2])
+        if n <= _BACK + 2 or not math.isfinite(m):
             return
         r = m - _W @ self._yh
         self._J *= self._lam
         self._J += r * r
-        if self.n < WARMUP:
+        if n < WARMUP:
             return
-        if self.n % SEARCH_EVERY == 0:
-            self.estimate_steps = self._minimum()
-        target = self.estimate_steps if abs(self.estimate_steps) > DEAD_BAND_STEPS else 0.0
+        if n % SEARCH_EVERY == 0:
+            self._floats[0] = self._minimum()
+        est = float(self._floats[0])
+        target = est if abs(est) > DEAD_BAND_STEPS else 0.0
         target = min(max(target, self.lowest), self.highest)
-        step = min(max(target - self.offset_steps, -RATE_STEPS), RATE_STEPS)
-        self.offset_steps += step
+        step = min(max(target - float(self._floats[1]), -RATE_STEPS), RATE_STEPS)
+        self._floats[1] += step
 
     def _minimum(self) -> float:
         J = self._J

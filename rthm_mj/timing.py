@@ -11,8 +11,9 @@ import numpy as np
 
 
 def loop_timing(record) -> dict:
-    """{exchange_median_ms, exchange_p99_ms, aero_step_median_us, physics_exchange_median_us, loop_s,
-    real_time_factor} of one run record (``None`` for what it did not record)."""
+    """{exchange_median_ms, exchange_p99_ms, exchange_max_ms, aero_step_median_us, physics_exchange_median_us,
+    loop_s, real_time_factor} of one run record (``None`` for what it did not record). The maximum is the one
+    exchange a hard real-time link must also fit (a lab loop misses its deadline on it, not on the p99)."""
     step = np.asarray(record.channels.get("StepWall_[s]", ()), dtype=float)
     step = step[np.isfinite(step)]
 
@@ -24,6 +25,7 @@ def loop_timing(record) -> dict:
     out = {
         "exchange_median_ms": float(np.median(step) * 1e3) if step.size else None,
         "exchange_p99_ms": float(np.percentile(step, 99) * 1e3) if step.size else None,
+        "exchange_max_ms": float(np.max(step) * 1e3) if step.size else None,
         "aero_step_median_us": med("aero_wall_s", 1e6),
         "physics_exchange_median_us": med("physics_wall_s", 1e6),
         "loop_s": float(np.sum(step)) if step.size else None,

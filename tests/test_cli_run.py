@@ -28,7 +28,7 @@ def test_run_json_keys_and_determinism(capsys):
     # compute time per exchange of the test loop: the parts fit inside the whole exchange
     t = a["timing"]
     assert {"exchange_median_ms", "exchange_p99_ms", "aero_step_median_us", "physics_exchange_median_us"} <= set(t)
-    assert 0 < t["exchange_median_ms"] <= t["exchange_p99_ms"]
+    assert 0 < t["exchange_median_ms"] <= t["exchange_p99_ms"] <= t["exchange_max_ms"]
     assert 0 < t["aero_step_median_us"] + t["physics_exchange_median_us"] <= 1e3 * t["exchange_p99_ms"]
     assert t["real_time_factor"] == pytest.approx(a["model_time_s"] / t["loop_s"])
     # same configuration and seed -> identical metrics (wall time aside)
