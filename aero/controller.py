@@ -7,7 +7,8 @@ and the DISCON source it documents).
 - Pitch: gain-scheduled PI on the filtered speed error, GK = 1 / (1 + theta / KK), the integral of the error
   clamped so that GK*KI*int stays within the pitch limits (anti-windup), command clamped to [min, max] and its
   rate to +-8 deg/s. The blade pitch follows the command (no actuator dynamics, as ElastoDyn with DISCON).
-Full-scale SI units, radians. Pure numerics.
+Full-scale SI units, radians. Pure numerics: Python, and the same step compiled (``_step_kernel``, numba where it
+runs: ``rthm_mj.aero.compiled``) in the same arithmetic and order, which tests/test_aero_control.py compares.
 """
 
 from __future__ import annotations
@@ -15,6 +16,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 from functools import cached_property
+
+import numpy as np
+
+from rthm_mj.aero.compiled import available, njit
 
 
 @dataclass(frozen=True)
@@ -121,23 +126,90 @@ def gain_schedule(p: ControllerParams, pitch_rad: float) -> float:
     return 1.0 / (1.0 + pitch_rad / p.pc_kk_rad)
 
 
+#: the compiled step's constants, in ``_consts``' order
+(_ALPHA, _DT, _RATED_W, _RGN3_PITCH, _RATED_P, _CUTIN_W, _RGN2_W, _SLOPE15, _TRANS_W, _K2, _SLOPE25, _SYNC_W,
+ _MAX_T, _MAX_T_RATE, _KK, _REF_W, _KI, _KP, _MIN_P, _MAX_P, _MAX_P_RATE) = range(21)  # fmt: skip
+
+
+def _consts(p: ControllerParams, alpha: float, dt: float) -> np.ndarray:
+    return np.array(
+        [
+            alpha, dt, p.vs_rated_gen_speed_rad_s, p.vs_rgn3_min_pitch_rad, p.vs_rated_power_W,
+            p.vs_cutin_gen_speed_rad_s, p.vs_rgn2_gen_speed_rad_s, p.slope15_Nm_s, p.transition_gen_speed_rad_s,
+            p.vs_rgn2_k_Nm_per_rad2_s2, p.slope25_Nm_s, p.sync_gen_speed_rad_s, p.vs_max_torque_Nm,
+            p.vs_max_torque_rate_Nm_s, p.pc_kk_rad, p.pc_ref_gen_speed_rad_s, p.pc_ki, p.pc_kp_s,
+            p.pc_min_pitch_rad, p.pc_max_pitch_rad, p.pc_max_rate_rad_s,
+        ]
+    )  # fmt: skip
+
+
+@njit
+def _max(a, b):
+    """Python's ``max(a, b)`` (the first unless the second is larger)."""
+    return b if b > a else a
+
+
+@njit
+def _min(a, b):
+    """Python's ``min(a, b)``."""
+    return b if b < a else a
+
+
+@njit
+def _step_kernel(c, gen_speed, filt, pitch, integ, torque, pitch_control):
+    """``BaselineController.step`` compiled (``c``: ``_consts``); returns the new (filtered speed, pitch, integral,
+    generator torque). Every line is the Python step's, in its order."""
+    dt = c[_DT]
+    filt = (1.0 - c[_ALPHA]) * gen_speed + c[_ALPHA] * filt
+    w = filt
+    if w >= c[_RATED_W] or pitch >= c[_RGN3_PITCH]:  # torque_law_Nm
+        t_cmd = c[_RATED_P] / _max(w, 1e-6)
+    elif w <= c[_CUTIN_W]:
+        t_cmd = 0.0
+    elif w < c[_RGN2_W]:
+        t_cmd = c[_SLOPE15] * (w - c[_CUTIN_W])
+    elif w < c[_TRANS_W]:
+        t_cmd = c[_K2] * w * w
+    else:
+        t_cmd = c[_SLOPE25] * (w - c[_SYNC_W])
+    t_cmd = _min(t_cmd, c[_MAX_T])
+    dt_max = c[_MAX_T_RATE] * dt
+    torque += _min(_max(t_cmd - torque, -dt_max), dt_max)
+    if pitch_control:
+        gk = 1.0 / (1.0 + pitch / c[_KK])  # gain_schedule
+        err = w - c[_REF_W]
+        integ += err * dt
+        lo, hi = c[_MIN_P] / (gk * c[_KI]), c[_MAX_P] / (gk * c[_KI])
+        integ = _min(_max(integ, lo), hi)
+        cmd = gk * c[_KP] * err + gk * c[_KI] * integ
+        cmd = _min(_max(cmd, c[_MIN_P]), c[_MAX_P])
+        rate = _min(_max((cmd - pitch) / dt, -c[_MAX_P_RATE]), c[_MAX_P_RATE])
+        pitch = _min(_max(pitch + rate * dt, c[_MIN_P]), c[_MAX_P])
+    return filt, pitch, integ, torque
+
+
 class BaselineController:
     """Discrete baseline controller, called once per rotor step ``dt_s``.
 
     ``pitch_control=False`` holds the blade pitch at its initial value (the paper's 18 m/s test "without pitch
     control": the pitch stays at the steady operating value for the mean wind, the torque law still runs).
+    ``compiled`` (default True): ``step`` by the compiled kernel where numba runs (the same numbers, ~2 instead of
+    ~8 us); False: the Python step, the reference.
     """
 
     #: what a step changes (``rthm_mj.aero.preview.RotorSnapshot``)
     SNAPSHOT_STATE = ("gen_speed_filt_rad_s", "pitch_rad", "int_speed_err", "gen_torque_Nm")
 
-    def __init__(self, params: ControllerParams, dt_s: float, *, pitch_control: bool = True):
+    def __init__(self, params: ControllerParams, dt_s: float, *, pitch_control: bool = True, compiled: bool = True):
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError(f"controller dt_s must be > 0, got {dt_s}")
         self.p = params
         self.dt_s = float(dt_s)
         self.pitch_control = bool(pitch_control)
         self._alpha = math.exp(-self.dt_s * params.corner_freq_rad_s)
+        self.compiled = bool(compiled) and available()
+        self._consts_for = (params, self._alpha, self.dt_s)  # what the compiled step's constants were made for
+        self._c = _consts(params, self._alpha, self.dt_s)
         self.reset(params.pc_ref_gen_speed_rad_s, 0.0)
 
     def reset(self, gen_speed_rad_s: float, pitch_rad: float, gen_torque_Nm: float | None = None) -> None:
@@ -158,6 +230,16 @@ class BaselineController:
 
     def step(self, gen_speed_rad_s: float) -> tuple[float, float]:
         """One controller update from the measured generator speed; returns (generator torque N m, pitch rad)."""
+        if self.compiled:
+            key = self._consts_for
+            if key[0] is not self.p or key[1] != self._alpha or key[2] != self.dt_s:  # changed since: made again
+                self._consts_for = (self.p, self._alpha, self.dt_s)
+                self._c = _consts(self.p, self._alpha, self.dt_s)
+            self.gen_speed_filt_rad_s, self.pitch_rad, self.int_speed_err, self.gen_torque_Nm = _step_kernel(
+                self._c, float(gen_speed_rad_s), self.gen_speed_filt_rad_s, self.pitch_rad, self.int_speed_err,
+                self.gen_torque_Nm, self.pitch_control,
+            )  # fmt: skip
+            return self.gen_torque_Nm, self.pitch_rad
         p, dt = self.p, self.dt_s
         # generator-speed low-pass filter
         self.gen_speed_filt_rad_s = (1.0 - self._alpha) * gen_speed_rad_s + self._alpha * self.gen_speed_filt_rad_s

@@ -58,8 +58,9 @@ class AeroSubstructure:
     - ``initial``: an ``OperatingPoint`` (or any object with ``rotor_speed_rpm`` and ``pitch_deg``) to start from;
       default: the steady operating point at the wind's mean speed.
     - ``compiled``: a step's numerics (element points, wind, inflow, BEM) in one compiled call where it applies
-      (``rthm_mj.aero.step_jit``: numba, a ``WindField``); the same numbers to the last bit as ``False``, the
-      Python path around the compiled BEM that the tests compare it with.
+      (``rthm_mj.aero.step_jit``: numba, a ``WindField``), and the controller's step compiled
+      (``BaselineController``); the same numbers to the last bit as ``False``, the Python path around the
+      compiled BEM that the tests compare it with.
     """
 
     #: what a step changes (saved and restored by ``rthm_mj.aero.preview.RotorSnapshot``; the parts declare theirs)
@@ -101,7 +102,9 @@ class AeroSubstructure:
                 raise ValueError(f"initial.{name} must be a finite number")
         self.rotor = RotorBEM(turbine, n_sets=1)
         self.drivetrain = RigidDrivetrain(turbine.drivetrain)
-        self.controller = BaselineController(turbine.controller, self.dt_s, pitch_control=self.pitch_control)
+        self.controller = BaselineController(
+            turbine.controller, self.dt_s, pitch_control=self.pitch_control, compiled=bool(compiled)
+        )
         n = self.rotor._r.size
         self._u = np.empty(n)
         self._psi_offsets = self.rotor.blade_azimuths(0.0).copy()
@@ -130,11 +133,11 @@ class AeroSubstructure:
         self.time_s = 0.0
         self.last_torque_Nm = math.nan  # no step yet
         self._gather = None  # ((time, azimuth), y, (u, v, w) at the elements) of the last wind gather
+        self._trig_cache = None  # (azimuth, sin, cos) of the blades' azimuths at the last ``_trig``
         self.rotor.reset_warm_start()
         # the compiled step (None where it does not apply), built here: a rotor or wind replaced before a reset
         self._compiled = CompiledStep.build(self._points, self.wind, self.rotor) if self._use_compiled else None
-        psi = self._psi_offsets + self.drivetrain.azimuth_rad
-        sin_psi, cos_psi = np.sin(psi), np.cos(psi)
+        sin_psi, cos_psi = self._trig()
         vx, vy = self._inflow(0.0, omega0, sin_psi, cos_psi)
         self._initial_thrust = self.rotor.loads(vx, vy, pitch0, warm=False)[0]
 
@@ -174,6 +177,19 @@ class AeroSubstructure:
             raise ValueError(f"the wind's v and w must be finite with shape {y.shape} at t = {self.time_s:.6g} s")
         return self._points.inflow(self._u, v, w, omega, sin_psi, cos_psi)
 
+    def _trig(self) -> tuple[np.ndarray, np.ndarray]:
+        """sin and cos of every blade's azimuth now (shared: not to be written to). The look-ahead of one step and
+        the step after it are at the same azimuth: computed once for both (a tuple: a cache keyed by the azimuth,
+        not state)."""
+        az = self.drivetrain.azimuth_rad
+        cached = self._trig_cache
+        if cached is not None and cached[0] == az:
+            return cached[1], cached[2]
+        psi = self._psi_offsets + az
+        sin_psi, cos_psi = np.sin(psi), np.cos(psi)
+        self._trig_cache = (az, sin_psi, cos_psi)
+        return sin_psi, cos_psi
+
     @staticmethod
     def _hub_velocity(hub_velocity_mps) -> float:
         v_hub = float(hub_velocity_mps)
@@ -204,8 +220,7 @@ class AeroSubstructure:
 
     def _loads_now(self, v_hub: float, omega: float, pitch: float) -> tuple[float, float]:
         """Rotor thrust and torque at ``time_s`` in the present state, hub moving at ``v_hub`` (BEM, warm)."""
-        psi = self._psi_offsets + self.drivetrain.azimuth_rad
-        sin_psi, cos_psi = np.sin(psi), np.cos(psi)
+        sin_psi, cos_psi = self._trig()
         cs, rotor = self._compiled, self.rotor
         if cs is not None and cs.rotor is rotor and cs.wind is self.wind and rotor.phi is not None:
             out = cs.loads(self.time_s, v_hub, omega, pitch, sin_psi, cos_psi)
@@ -232,10 +247,9 @@ class AeroSubstructure:
         if cs is None or cs.rotor is not rotor or cs.wind is not self.wind or rotor.phi is None:
             return None
         v_hub = self._hub_velocity(hub_velocity_mps)
-        psi = self._psi_offsets + self.drivetrain.azimuth_rad
-        out = cs.loads(
-            self.time_s, v_hub, self.drivetrain.omega_rad_s, self.controller.pitch_rad, np.sin(psi), np.cos(psi), False
-        )
+        sin_psi, cos_psi = self._trig()
+        omega, pitch = self.drivetrain.omega_rad_s, self.controller.pitch_rad
+        out = cs.loads(self.time_s, v_hub, omega, pitch, sin_psi, cos_psi, False)
         return None if out is None else out[0]
 
     def _advance(self, omega: float, torque: float) -> float:

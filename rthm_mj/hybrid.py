@@ -208,16 +208,21 @@ class _EstimateChannels:
         self.names = () if compensator is None else tuple(f"Comp.{k}" for k in compensator.estimates)
         self.compensator = compensator
         self.left_out: dict[str, dict] = {}
+        self._names: dict[str, str] = {}
 
     def write(self, data: dict, i: int, time_s: float) -> None:
+        names = self._names  # estimate -> its channel name (made once per estimate, not at every exchange)
         for k, v in self.compensator.estimates.items():
-            name = f"Comp.{k}"
+            name = names.get(k)
+            if name is None:
+                name = names[k] = f"Comp.{k}"
             try:
                 x = float(v)
             except (TypeError, ValueError):
                 x = math.nan
-            if name in data and math.isfinite(x):
-                data[name][i] = x
+            col = data.get(name)
+            if col is not None and math.isfinite(x):
+                col[i] = x
                 continue
             note = self.left_out.get(name)
             if note is None:

@@ -291,7 +291,7 @@ class PhysicalSubstructure:
         self._xpos = (self._xpos + 1) % w
         h[self._xpos] = h[self._xpos + w] = x
         win = h[self._xpos + 1 : self._xpos + 1 + w]  # oldest .. newest
-        return float(self._dv @ win), float(self._da @ win)
+        return float(self._dv.dot(win)), float(self._da.dot(win))  # BLAS ddot, as @ of two vectors
 
     def base_moment_Nm(self) -> float:
         """Fore-aft bending moment at the tower base (N m, model scale; positive when the top is pushed +x).

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from rthm_mj.aero.controller import BaselineController, ControllerParams, torque_law_Nm
+from rthm_mj.aero.controller import BaselineController, ControllerParams, torque_law_Nm, torque_region
 from rthm_mj.aero.drivetrain import DrivetrainParams, RigidDrivetrain
 from rthm_mj.aero.operating_point import operating_point
 from rthm_mj.aero.substructure import AeroSubstructure
@@ -129,3 +129,32 @@ def test_omitted_torsion_mode_frequency():
     w = math.sqrt(k * (1.0 / d.rotor_inertia_kg_m2 + 1.0 / (d.gearbox_ratio**2 * d.generator_inertia_kg_m2)))
     assert w / (2 * math.pi) == pytest.approx(2.2, abs=0.05)
     assert w * 0.01 * math.sqrt(90.0) > 1.0  # too coarse a step for this mode
+
+
+@pytest.mark.skipif(not BaselineController(P, 0.1).compiled, reason="RTHM_MJ_NUMBA=0: the Python step runs alone")
+@pytest.mark.parametrize("pitch_control", [True, False])
+def test_compiled_step_gives_the_python_steps_numbers(pitch_control):
+    """Through every torque region (1 .. 3), the torque-rate limit, the pitch limits, the anti-windup and the
+    pitch-rate limit: the same four state values, to the last bit (the same operations in the same order)."""
+    a = BaselineController(P, 0.0125, pitch_control=pitch_control, compiled=True)
+    b = BaselineController(P, 0.0125, pitch_control=pitch_control, compiled=False)
+    assert not b.compiled
+    rng = np.random.default_rng(5)
+    # a slow sweep from below cut-in to far above rated and back, with noise, then jumps that hit the rate limits
+    w = np.concatenate([np.linspace(40.0, 200.0, 3000), np.linspace(200.0, 40.0, 3000)])
+    # and a long overspeed (37 s at 300 rad/s): the pitch reaches its upper limit and the integral its anti-windup
+    w = np.concatenate([w + rng.normal(0.0, 3.0, w.size), rng.uniform(0.0, 300.0, 500), np.full(3000, 300.0)])
+    seen, pitches = set(), []
+    for wk in w:
+        assert a.step(wk) == b.step(wk)
+        seen.add(torque_region(P, a.gen_speed_filt_rad_s, a.pitch_rad))
+        pitches.append(a.pitch_rad)
+        for name in BaselineController.SNAPSHOT_STATE:
+            assert getattr(a, name) == getattr(b, name), name
+    assert seen == {"1", "1.5", "2", "2.5", "3"}
+    if pitch_control:  # the pitch held at its lower limit below rated (the clamp) and went up in region 3
+        assert min(pitches[:1000]) == P.pc_min_pitch_rad and max(pitches) == P.pc_max_pitch_rad
+    # new parameters after construction: the compiled step follows them
+    a.p = b.p = ControllerParams(pc_kp_s=0.03)
+    for wk in w[:200]:
+        assert a.step(wk) == b.step(wk)

@@ -51,7 +51,10 @@ def _same_state(a, b):
         assert np.array_equal(a.rotor._slope, b.rotor._slope)
     assert a.rotor.n_residual_evals == b.rotor.n_residual_evals
     assert a.rotor.n_secant_fallbacks == b.rotor.n_secant_fallbacks
-    assert vars(a.controller) == vars(b.controller) and vars(a.drivetrain) == vars(b.drivetrain)
+    ca, cb = a.controller, b.controller  # the compiled controller (a) and the Python one (b): the same state
+    assert ca.compiled and not cb.compiled
+    assert all(getattr(ca, k) == getattr(cb, k) for k in type(ca).SNAPSHOT_STATE)
+    assert vars(a.drivetrain) == vars(b.drivetrain)
 
 
 @needs_numba
