@@ -193,8 +193,8 @@ class BaselineController:
 
     ``pitch_control=False`` holds the blade pitch at its initial value (the paper's 18 m/s test "without pitch
     control": the pitch stays at the steady operating value for the mean wind, the torque law still runs).
-    ``compiled`` (default True): ``step`` by the compiled kernel where numba runs (the same numbers, ~2 instead of
-    ~8 us); False: the Python step, the reference.
+    ``compiled`` (default True): ``step`` by the compiled kernel where numba runs (the same numbers, ~0.8 instead of
+    ~2.9 us a step, one core); False: the Python step, the reference.
     """
 
     #: what a step changes (``rthm_mj.aero.preview.RotorSnapshot``)
