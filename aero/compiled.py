@@ -6,13 +6,15 @@ stay the reference the tests compare with; they run where numba does not import 
 
 Compiled code is cached on disk (``cache=True``): numba writes it beside the source, in the installed package's
 ``__pycache__``, or, where that is not writable (a system-wide install), in the user's cache directory
-(``~/.cache/numba``; ``NUMBA_CACHE_DIR`` overrides both). The first run after an install compiles (~2 s, README
-Performance); later runs load the cache. Where no cache directory is writable at all, the kernels are compiled
-in memory at every start instead of failing.
+(``~/.cache/numba``; ``NUMBA_CACHE_DIR`` overrides both). The first run after an install compiles (~15 s of CPU for
+``rthm run``, README Performance); later runs load the cache. Where no cache directory is writable at all, the
+kernels are compiled in memory at every start instead of failing.
 
 numba invalidates a cached kernel when its own source file changes, not when a kernel it calls in another file
-does: a kernel that calls across files carries those files' digest (``sources_digest``) in a closure cell, which
-numba hashes into its cache key (``rthm_mj.aero.step_jit``).
+does, nor when a constant it reads from another file does (numba freezes globals at compile time, and a caller
+compiled later links its callees' cached code): such a kernel carries those files' digest (``sources_digest``) in
+a closure cell, which numba hashes into its cache key (``rthm_mj.aero.step_jit``, ``bem.jit``, ``bem.bracket_jit``,
+``bem.fallback_jit``; tests/test_aero_step_jit.py).
 """
 
 from __future__ import annotations

@@ -163,6 +163,20 @@ def test_the_kernel_cache_key_follows_the_files_it_calls_into():
     assert sources_digest(jit) != sources_digest(jit, gather)
 
 
+@needs_numba
+def test_the_bem_kernels_cache_keys_follow_the_constants_they_read():
+    """The warm step and the residual read constants of other files (the solver's tolerances, Buhl's threshold);
+    a caller compiled after those change links the callees' cached code, so each carries their digest too, as
+    the bracketed and fallback kernels do."""
+    want = [sources_digest(residual, solver)]
+    for kernel in (jit._resid_1, jit._warm_step):
+        assert [c.cell_contents for c in kernel.py_func.__closure__] == want
+    (cell,) = bracket_jit.bracketed.py_func.__closure__
+    assert cell.cell_contents == sources_digest(solver, residual)
+    (cell,) = fallback_jit.fallback.py_func.__closure__
+    assert cell.cell_contents == sources_digest(bracket_jit, jit, residual, solver)
+
+
 def _record(cfg, compiled: bool):
     from rthm_mj import virtual_test as vt
 

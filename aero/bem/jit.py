@@ -21,9 +21,9 @@ import math
 
 import numpy as np
 
-from rthm_mj.aero.bem import solver
+from rthm_mj.aero.bem import residual, solver
 from rthm_mj.aero.bem.residual import BUHL_K, PHI_EPS
-from rthm_mj.aero.compiled import available, njit
+from rthm_mj.aero.compiled import available, njit, sources_digest
 
 __all__ = ["JitKernel", "available"]
 
@@ -58,245 +58,263 @@ def _acos_exp(x):
     return math.acos(math.exp(x))
 
 
-@njit
-def _resid_1(p, i, n_loss, neg_c, sig4, kf, inv_step, xb, n_cells, off, table, inv_lambda, tan_ind, out):
-    """Residual of element ``i`` at ``p`` (``FastKernel.residual``'s formula); ``out`` receives
-    (sin, cos, cell weight, table row, cl, g = sigma' cl / (4F), 1 - a) for the loads."""
-    s = math.sin(p)
-    c = math.cos(p)
-    inv_s = 1.0 / s
-    fp = 1.0
-    if n_loss >= 1:
-        fp = _acos_exp(neg_c[0, i] * inv_s)
-        if n_loss == 2:
-            fp = fp * _acos_exp(neg_c[1, i] * inv_s)
-        fs = sig4[i] / fp
-    else:
-        fs = sig4[i]
-    x = p * inv_step
-    x = x + xb[i]
-    if x < 0.0 or x >= n_cells:
-        x = x % n_cells
-    j = int(x)
-    x = x - j
-    row = j + off[i]
-    cl = table[row, 1] * x
-    cl = cl + table[row, 0]
-    g = fs * cl
-    k = g * c
-    k = k * inv_s
-    k = k * inv_s
-    if k > BUHL_K:
-        a_b = _buhl_1(k, kf * fp if n_loss >= 1 else 1.0)
-        r = s / (1.0 - a_b)
-        one_m_a = 1.0 - a_b
-    else:
-        r = (k + 1.0) * s
-        one_m_a = 1.0 / (1.0 + k)
-    if tan_ind:
-        rhs = (c - g) * inv_lambda[i]
-    else:
-        rhs = c * inv_lambda[i]
-    out[0] = s
-    out[1] = c
-    out[2] = x
-    out[3] = row
-    out[4] = cl
-    out[5] = g
-    out[6] = one_m_a
-    return r - rhs
+def _make_resid_1(sources: str):
+    """``_resid_1`` as a closure over ``sources``, the digest of the files its constants come from (Buhl's
+    threshold ``residual.BUHL_K``): numba freezes a kernel's globals and invalidates its cache on its own file
+    only, and a caller compiled later links the cached callee (``rthm_mj.aero.compiled``)."""
 
-
-@njit
-def _warm_step(
-    vx,
-    vy,
-    theta,
-    phi_prev,
-    slope_prev,
-    has_slope,
-    live,
-    fixed,
-    n_loss,
-    neg_c,
-    sig4,
-    kf,
-    inv_step,
-    n_cells,
-    off,
-    off_all,
-    table,
-    tan_ind,
-    chord,
-    chord_all,
-    w_thrust,
-    w_torque,
-    w_thrust_all,
-    w_torque_all,
-    rho,
-    eps,
-    maxit,
-    phi_out,
-    phi_state_out,
-    fn_out,
-    ft_out,
-    slope_out,
-):
-    """One warm solve and the loads. Returns (status, residual passes, thrust, torque): status 1 solved;
-    0 the fast path does not apply (a live element without windmill inflow, or a previous root outside
-    (0, pi/2]); -1 not converged in ``maxit`` passes. On status 1 fills phi_out (the returned angles),
-    phi_state_out (the warm-start state: the fixed nodes keep atan2(vx, vy), as the numpy path), fn_out, ft_out
-    and slope_out (the residual's slope at the live roots)."""
-    n = live.size
-    for m in range(n):
-        i = live[m]
-        if not (vx[i] > 0.0 and vy[i] > 0.0 and phi_prev[i] > 0.0 and phi_prev[i] <= 0.5 * _PI):
-            return 0, 0, 0.0, 0.0
-    lo = eps
-    hi = 0.5 * _PI
-    inv_lambda = np.empty(n)
-    xb = np.empty(n)
-    pa = np.empty(n)
-    pb = np.empty(n)
-    fa = np.empty(n)
-    fb = np.empty(n)
-    slope = np.empty(n)
-    contra = np.empty(n)
-    known = np.zeros(n, dtype=np.bool_)
-    conv = np.zeros(n, dtype=np.bool_)
-    work = np.empty((n, 7))  # each element's quantities at its last evaluation (its root, once accepted)
-    for m in range(n):
-        i = live[m]
-        inv_lambda[m] = vx[i] / vy[i]
-        xb[m] = (_PI - theta[i]) * inv_step
-        pa[m] = phi_prev[i]
-    for m in range(n):
-        fa[m] = _resid_1(
-            pa[m], m, n_loss, neg_c, sig4, kf, inv_step, xb, n_cells, off, table, inv_lambda, tan_ind, work[m]
-        )
-    passes = 1
-    done = False
-    root = pa
-    if has_slope:
-        allc = True
-        for m in range(n):
-            if not (abs(fa[m]) <= abs(slope_prev[m]) * _XTOL + _FTOL):
-                allc = False
-                break
-        if allc:
-            for m in range(n):
-                slope[m] = slope_prev[m]
-            done = True
+    def _resid_1(p, i, n_loss, neg_c, sig4, kf, inv_step, xb, n_cells, off, table, inv_lambda, tan_ind, out):
+        """Residual of element ``i`` at ``p`` (``FastKernel.residual``'s formula); ``out`` receives
+        (sin, cos, cell weight, table row, cl, g = sigma' cl / (4F), 1 - a) for the loads."""
+        _ = sources  # a closure cell: numba's cache key holds it
+        s = math.sin(p)
+        c = math.cos(p)
+        inv_s = 1.0 / s
+        fp = 1.0
+        if n_loss >= 1:
+            fp = _acos_exp(neg_c[0, i] * inv_s)
+            if n_loss == 2:
+                fp = fp * _acos_exp(neg_c[1, i] * inv_s)
+            fs = sig4[i] / fp
         else:
-            for m in range(n):
-                pb[m] = pa[m] - fa[m] / slope_prev[m]
-                slope[m] = slope_prev[m]
-    else:
+            fs = sig4[i]
+        x = p * inv_step
+        x = x + xb[i]
+        if x < 0.0 or x >= n_cells:
+            x = x % n_cells
+        j = int(x)
+        x = x - j
+        row = j + off[i]
+        cl = table[row, 1] * x
+        cl = cl + table[row, 0]
+        g = fs * cl
+        k = g * c
+        k = k * inv_s
+        k = k * inv_s
+        if k > BUHL_K:
+            a_b = _buhl_1(k, kf * fp if n_loss >= 1 else 1.0)
+            r = s / (1.0 - a_b)
+            one_m_a = 1.0 - a_b
+        else:
+            r = (k + 1.0) * s
+            one_m_a = 1.0 / (1.0 + k)
+        if tan_ind:
+            rhs = (c - g) * inv_lambda[i]
+        else:
+            rhs = c * inv_lambda[i]
+        out[0] = s
+        out[1] = c
+        out[2] = x
+        out[3] = row
+        out[4] = cl
+        out[5] = g
+        out[6] = one_m_a
+        return r - rhs
+
+    return _resid_1
+
+
+_resid_1 = njit(_make_resid_1(sources_digest(residual, solver)))
+
+
+def _make_warm_step(sources: str):
+    """``_warm_step`` as a closure over ``sources`` (the solver's tolerances, ``_make_resid_1``)."""
+
+    def _warm_step(
+        vx,
+        vy,
+        theta,
+        phi_prev,
+        slope_prev,
+        has_slope,
+        live,
+        fixed,
+        n_loss,
+        neg_c,
+        sig4,
+        kf,
+        inv_step,
+        n_cells,
+        off,
+        off_all,
+        table,
+        tan_ind,
+        chord,
+        chord_all,
+        w_thrust,
+        w_torque,
+        w_thrust_all,
+        w_torque_all,
+        rho,
+        eps,
+        maxit,
+        phi_out,
+        phi_state_out,
+        fn_out,
+        ft_out,
+        slope_out,
+    ):
+        """One warm solve and the loads. Returns (status, residual passes, thrust, torque): status 1 solved;
+        0 the fast path does not apply (a live element without windmill inflow, or a previous root outside
+        (0, pi/2]); -1 not converged in ``maxit`` passes. On status 1 fills phi_out (the returned angles),
+        phi_state_out (the warm-start state: the fixed nodes keep atan2(vx, vy), as the numpy path), fn_out, ft_out
+        and slope_out (the residual's slope at the live roots)."""
+        _ = sources  # a closure cell: numba's cache key holds it
+        n = live.size
         for m in range(n):
-            pb[m] = pa[m] + _FD_STEP
-            slope[m] = 0.0
-    if not done:
+            i = live[m]
+            if not (vx[i] > 0.0 and vy[i] > 0.0 and phi_prev[i] > 0.0 and phi_prev[i] <= 0.5 * _PI):
+                return 0, 0, 0.0, 0.0
+        lo = eps
+        hi = 0.5 * _PI
+        inv_lambda = np.empty(n)
+        xb = np.empty(n)
+        pa = np.empty(n)
+        pb = np.empty(n)
+        fa = np.empty(n)
+        fb = np.empty(n)
+        slope = np.empty(n)
+        contra = np.empty(n)
+        known = np.zeros(n, dtype=np.bool_)
+        conv = np.zeros(n, dtype=np.bool_)
+        work = np.empty((n, 7))  # each element's quantities at its last evaluation (its root, once accepted)
         for m in range(n):
-            pb[m] = min(max(pb[m], lo), hi)
-        for it in range(maxit):
-            for m in range(n):
-                # an element accepted in an earlier pass is frozen there (zero step): the numpy path evaluates
-                # it again at the same point and gets the same residual, so it is skipped here
-                if not conv[m]:
-                    fb[m] = _resid_1(
-                        pb[m],
-                        m,
-                        n_loss,
-                        neg_c,
-                        sig4,
-                        kf,
-                        inv_step,
-                        xb,
-                        n_cells,
-                        off,
-                        table,
-                        inv_lambda,
-                        tan_ind,
-                        work[m],
-                    )
-            passes += 1
+            i = live[m]
+            inv_lambda[m] = vx[i] / vy[i]
+            xb[m] = (_PI - theta[i]) * inv_step
+            pa[m] = phi_prev[i]
+        for m in range(n):
+            fa[m] = _resid_1(
+                pa[m], m, n_loss, neg_c, sig4, kf, inv_step, xb, n_cells, off, table, inv_lambda, tan_ind, work[m]
+            )
+        passes = 1
+        done = False
+        root = pa
+        if has_slope:
             allc = True
             for m in range(n):
-                dp = pb[m] - pa[m]
-                if dp != 0.0:
-                    slope[m] = (fb[m] - fa[m]) / dp
-                conv[m] = abs(fb[m]) <= abs(slope[m]) * _XTOL + _FTOL
-                allc = allc and conv[m]
+                if not (abs(fa[m]) <= abs(slope_prev[m]) * _XTOL + _FTOL):
+                    allc = False
+                    break
             if allc:
+                for m in range(n):
+                    slope[m] = slope_prev[m]
                 done = True
-                root = pb
-                break
-            guard = it >= _SAFEGUARD_FROM
+            else:
+                for m in range(n):
+                    pb[m] = pa[m] - fa[m] / slope_prev[m]
+                    slope[m] = slope_prev[m]
+        else:
             for m in range(n):
-                if fa[m] * fb[m] < 0.0:
-                    contra[m] = pa[m]
-                    known[m] = True
-                slow = abs(fb[m]) > 0.5 * abs(fa[m])
-                step = fb[m] / slope[m] if (not conv[m] and slope[m] != 0.0) else 0.0
-                new_a = pb[m]
-                new_b = min(max(new_a - step, lo), hi)
-                if guard and known[m] and not conv[m]:
-                    if (new_b - new_a) * (new_b - contra[m]) >= 0.0 or slow:
-                        new_b = 0.5 * (new_a + contra[m])
-                pa[m] = new_a
-                fa[m] = fb[m]
-                pb[m] = new_b
+                pb[m] = pa[m] + _FD_STEP
+                slope[m] = 0.0
         if not done:
-            return -1, passes, 0.0, 0.0
-    # loads of the live elements at the roots (FastKernel.loads), everything else zero, phi = atan2(vx, vy)
-    for i in range(vx.size):
-        phi_out[i] = math.atan2(vx[i], vy[i])
-        phi_state_out[i] = phi_out[i]
-        fn_out[i] = 0.0
-        ft_out[i] = 0.0
-    thrust = 0.0
-    torque = 0.0
-    half_rho = 0.5 * rho
-    for m in range(n):
-        i = live[m]
-        p = root[m]
-        wk = work[m]
-        s, c, x, row, cl, g, one_m_a = wk[0], wk[1], wk[2], int(wk[3]), wk[4], wk[5], wk[6]
-        cd = table[row, 2] + x * table[row, 3]
-        one_p_ap = 1.0 / (1.0 - g / c) if tan_ind else 1.0
-        w2 = (vx[i] * one_m_a) ** 2 + (vy[i] * one_p_ap) ** 2
-        q = half_rho * w2 * chord[m]
-        fn = q * (cl * c + cd * s)
-        ft = q * (cl * s - cd * c)
-        fn_out[i] = fn
-        ft_out[i] = ft
-        phi_out[i] = p
-        phi_state_out[i] = p
-        slope_out[m] = slope[m]
-        thrust += fn * w_thrust[m]
-        torque += ft * w_torque[m]
-    # AeroDyn's fixed-induction nodes (a = 1, a' = 0): phi = atan2(0, Vy), W = |Vy| (RotorBEM._fixed_loads)
-    n_cells_f = float(n_cells)
-    for m in range(fixed.size):
-        i = fixed[m]
-        p = math.atan2(0.0, vy[i])
-        x = ((p - theta[i]) + _PI) * inv_step
-        x = x % n_cells_f
-        j = int(x)
-        w = x - j
-        row = off_all[i] + j
-        cl = table[row, 0] + w * table[row, 1]
-        cd = table[row, 2] + w * table[row, 3]
-        q = 0.5 * rho * vy[i] * vy[i] * chord_all[i]
-        sp, cp = math.sin(p), math.cos(p)
-        fn = q * (cl * cp + cd * sp)
-        ft = q * (cl * sp - cd * cp)
-        phi_out[i] = p
-        fn_out[i] = fn
-        ft_out[i] = ft
-        thrust += fn * w_thrust_all[i]
-        torque += ft * w_torque_all[i]
-    return 1, passes, thrust, torque
+            for m in range(n):
+                pb[m] = min(max(pb[m], lo), hi)
+            for it in range(maxit):
+                for m in range(n):
+                    # an element accepted in an earlier pass is frozen there (zero step): the numpy path evaluates
+                    # it again at the same point and gets the same residual, so it is skipped here
+                    if not conv[m]:
+                        fb[m] = _resid_1(
+                            pb[m],
+                            m,
+                            n_loss,
+                            neg_c,
+                            sig4,
+                            kf,
+                            inv_step,
+                            xb,
+                            n_cells,
+                            off,
+                            table,
+                            inv_lambda,
+                            tan_ind,
+                            work[m],
+                        )
+                passes += 1
+                allc = True
+                for m in range(n):
+                    dp = pb[m] - pa[m]
+                    if dp != 0.0:
+                        slope[m] = (fb[m] - fa[m]) / dp
+                    conv[m] = abs(fb[m]) <= abs(slope[m]) * _XTOL + _FTOL
+                    allc = allc and conv[m]
+                if allc:
+                    done = True
+                    root = pb
+                    break
+                guard = it >= _SAFEGUARD_FROM
+                for m in range(n):
+                    if fa[m] * fb[m] < 0.0:
+                        contra[m] = pa[m]
+                        known[m] = True
+                    slow = abs(fb[m]) > 0.5 * abs(fa[m])
+                    step = fb[m] / slope[m] if (not conv[m] and slope[m] != 0.0) else 0.0
+                    new_a = pb[m]
+                    new_b = min(max(new_a - step, lo), hi)
+                    if guard and known[m] and not conv[m]:
+                        if (new_b - new_a) * (new_b - contra[m]) >= 0.0 or slow:
+                            new_b = 0.5 * (new_a + contra[m])
+                    pa[m] = new_a
+                    fa[m] = fb[m]
+                    pb[m] = new_b
+            if not done:
+                return -1, passes, 0.0, 0.0
+        # loads of the live elements at the roots (FastKernel.loads), everything else zero, phi = atan2(vx, vy)
+        for i in range(vx.size):
+            phi_out[i] = math.atan2(vx[i], vy[i])
+            phi_state_out[i] = phi_out[i]
+            fn_out[i] = 0.0
+            ft_out[i] = 0.0
+        thrust = 0.0
+        torque = 0.0
+        half_rho = 0.5 * rho
+        for m in range(n):
+            i = live[m]
+            p = root[m]
+            wk = work[m]
+            s, c, x, row, cl, g, one_m_a = wk[0], wk[1], wk[2], int(wk[3]), wk[4], wk[5], wk[6]
+            cd = table[row, 2] + x * table[row, 3]
+            one_p_ap = 1.0 / (1.0 - g / c) if tan_ind else 1.0
+            w2 = (vx[i] * one_m_a) ** 2 + (vy[i] * one_p_ap) ** 2
+            q = half_rho * w2 * chord[m]
+            fn = q * (cl * c + cd * s)
+            ft = q * (cl * s - cd * c)
+            fn_out[i] = fn
+            ft_out[i] = ft
+            phi_out[i] = p
+            phi_state_out[i] = p
+            slope_out[m] = slope[m]
+            thrust += fn * w_thrust[m]
+            torque += ft * w_torque[m]
+        # AeroDyn's fixed-induction nodes (a = 1, a' = 0): phi = atan2(0, Vy), W = |Vy| (RotorBEM._fixed_loads)
+        n_cells_f = float(n_cells)
+        for m in range(fixed.size):
+            i = fixed[m]
+            p = math.atan2(0.0, vy[i])
+            x = ((p - theta[i]) + _PI) * inv_step
+            x = x % n_cells_f
+            j = int(x)
+            w = x - j
+            row = off_all[i] + j
+            cl = table[row, 0] + w * table[row, 1]
+            cd = table[row, 2] + w * table[row, 3]
+            q = 0.5 * rho * vy[i] * vy[i] * chord_all[i]
+            sp, cp = math.sin(p), math.cos(p)
+            fn = q * (cl * cp + cd * sp)
+            ft = q * (cl * sp - cd * cp)
+            phi_out[i] = p
+            fn_out[i] = fn
+            ft_out[i] = ft
+            thrust += fn * w_thrust_all[i]
+            torque += ft * w_torque_all[i]
+        return 1, passes, thrust, torque
+
+    return _warm_step
+
+
+_warm_step = njit(_make_warm_step(sources_digest(residual, solver)))
 
 
 class JitKernel:
