@@ -38,7 +38,7 @@ def physics_exchange_s(cfg, repeats: int, n: int = 2000) -> float:
     phys = make_physical(cfg, make_tower(cfg, cfg.tower, with_loading=True), noisy=False)
     phys.reset(preload_N=1.0)
     m, d = phys.model, phys.data
-    m.opt.disableflags |= phys._skip  # as PhysicalSubstructure.advance does over the substeps
+    m.opt.disableflags |= phys.substep_disableflags  # as PhysicalSubstructure.advance does over the substeps
     blocks = []
     for _ in range(repeats):
         t0 = time.perf_counter()

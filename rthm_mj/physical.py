@@ -248,6 +248,12 @@ class PhysicalSubstructure:
         self._ideal_N = f
         self.data.xfrc_applied[self._block, 0] = f
 
+    @property
+    def substep_disableflags(self) -> int:
+        """The ``mjtDisableBit`` flags ``advance`` adds over the substeps (the sensors; the constraint stage where
+        none can arise): for a benchmark that steps the same model as this rig does."""
+        return self._skip
+
     # --- time ---
     def advance(self) -> None:
         """One exchange: ``n_substeps`` physics steps in one call, then one forward pass so that every sensor (the

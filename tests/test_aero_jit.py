@@ -18,7 +18,6 @@ import pytest
 
 from rthm_mj.aero.bem import RotorBEM, jit
 from rthm_mj.aero.substructure import AeroSubstructure
-from rthm_mj.aero.turbine import load_turbine
 from rthm_mj.aero.wind import gather, kaimal_field
 
 # numba is a dependency (pyproject.toml): these tests are skipped only where it is switched off on purpose
@@ -27,11 +26,6 @@ DISABLED = os.environ.get("RTHM_MJ_NUMBA", "1") == "0"
 needs_numba = pytest.mark.skipif(DISABLED, reason="RTHM_MJ_NUMBA=0: the numpy path runs")
 DT = 0.01 * math.sqrt(90.0)
 REL = 1e-9  # see module docstring
-
-
-@pytest.fixture(scope="module")
-def turbine():
-    return load_turbine()
 
 
 @pytest.fixture(scope="module")

@@ -20,7 +20,6 @@ from rthm_mj.aero.bem import RotorBEM
 from rthm_mj.aero.rotor_geometry import ElementPoints
 from rthm_mj.aero.series_comparison import compare_series
 from rthm_mj.aero.substructure import AeroSubstructure
-from rthm_mj.aero.turbine import load_turbine
 from rthm_mj.aero.wind import read_bts
 
 DATA = Path(__file__).parent / "data" / "openfast_aerodyn_U08"
@@ -37,11 +36,6 @@ def reference():
 @pytest.fixture(scope="module")
 def wind():
     return read_bts(DATA / "U08.0_TI17.0_first105s.bts")
-
-
-@pytest.fixture(scope="module")
-def turbine():
-    return load_turbine()
 
 
 def test_reference_azimuth_is_zero_at_t0_and_turns_at_the_rotor_speed(reference):

@@ -9,17 +9,12 @@ import numpy as np
 import pytest
 
 from rthm_mj.aero.operating_point import format_comparison, openfast_comparison, operating_point
-from rthm_mj.aero.turbine import OPENFAST_CURVE, load_turbine
+from rthm_mj.aero.turbine import OPENFAST_CURVE
 
 
 @pytest.fixture(scope="module")
 def curve():
     return np.genfromtxt(OPENFAST_CURVE, names=True, delimiter="\t")
-
-
-@pytest.fixture(scope="module")
-def turbine():
-    return load_turbine()
 
 
 def _of(curve, name, u):

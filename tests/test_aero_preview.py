@@ -12,15 +12,9 @@ from rthm_mj.aero.bem.rotor import RotorBEM
 from rthm_mj.aero.controller import BaselineController
 from rthm_mj.aero.preview import RotorSnapshot, _copy_state
 from rthm_mj.aero.substructure import AeroSubstructure
-from rthm_mj.aero.turbine import load_turbine
 from rthm_mj.aero.wind import kaimal_field
 
 DT = 0.01 * math.sqrt(90.0)  # full-scale step of the 100 Hz model-scale exchange
-
-
-@pytest.fixture(scope="module")
-def turbine():
-    return load_turbine()
 
 
 @pytest.fixture(scope="module")

@@ -19,16 +19,10 @@ from scipy.optimize import brentq
 from rthm_mj.aero.bem import RotorBEM, inflow_residual, solver
 from rthm_mj.aero.polar_table import PolarTable
 from rthm_mj.aero.substructure import AeroSubstructure
-from rthm_mj.aero.turbine import load_turbine
 
 REL = 1e-7  # see module docstring
 _EPS = 1e-6  # Ning's bracket end off phi = 0, as the solver
 DT = 0.01 * math.sqrt(90.0)
-
-
-@pytest.fixture(scope="module")
-def turbine():
-    return load_turbine()
 
 
 def _ref_polar(turbine, af, alpha):

@@ -15,17 +15,11 @@ from rthm_mj.aero import step_jit
 from rthm_mj.aero.bem import RotorBEM, bracket_jit, fallback_jit, jit, residual, solver
 from rthm_mj.aero.compiled import sources_digest
 from rthm_mj.aero.substructure import AeroSubstructure
-from rthm_mj.aero.turbine import load_turbine
 from rthm_mj.aero.wind import SteadyWind, WindField, gather, kaimal_field
 
 DISABLED = os.environ.get("RTHM_MJ_NUMBA", "1") == "0"
 needs_numba = pytest.mark.skipif(DISABLED, reason="RTHM_MJ_NUMBA=0: the numpy path runs")
 DT = 0.01 * math.sqrt(90.0)  # full-scale step of the 100 Hz model-scale exchange
-
-
-@pytest.fixture(scope="module")
-def turbine():
-    return load_turbine()
 
 
 @pytest.fixture(scope="module")

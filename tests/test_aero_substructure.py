@@ -10,14 +10,8 @@ import pytest
 from scipy.signal import welch
 
 from rthm_mj.aero.substructure import AeroSubstructure
-from rthm_mj.aero.turbine import load_turbine
 
 DT = 0.01 * math.sqrt(90.0)  # full-scale step of the 100 Hz model-scale exchange
-
-
-@pytest.fixture(scope="module")
-def turbine():
-    return load_turbine()
 
 
 def _steady(u, shear=0.2):

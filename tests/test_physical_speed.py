@@ -29,7 +29,7 @@ def test_fast_exchange_is_bit_identical_to_one_call_per_physics_step(attached, p
     """Sensors and constraint stage skipped in the substeps (the tower has no constraint): the same numbers."""
     tm = build_tower(TowerParams.design(), LoadingParams() if attached else None)
     fast, plain = (PhysicalSubstructure(tm, 0.01, seed=3, planes=planes) for _ in range(2))
-    assert fast._skip & _NO_CONSTRAINT  # the constraint stage is skipped
+    assert fast.substep_disableflags & _NO_CONSTRAINT  # the constraint stage is skipped
     for p in (fast, plain):
         p.reset(preload_N=2.0)
     flags = fast.model.opt.disableflags
@@ -53,6 +53,6 @@ def test_constraint_stage_is_kept_where_a_constraint_can_arise():
     m.jnt_limited[0] = 1  # a joint limit: the constraint stage must run
     try:
         assert not _unconstrained(m)
-        assert not PhysicalSubstructure(tm, 0.01, planes="both")._skip & _NO_CONSTRAINT
+        assert not PhysicalSubstructure(tm, 0.01, planes="both").substep_disableflags & _NO_CONSTRAINT
     finally:
         m.jnt_limited[0] = 0
