@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from loading_models import rig_like_model
 
 from rthm_mj.compensation import preview_inverse as pi
 from rthm_mj.compensation import timing_adapt as ta
@@ -26,13 +27,7 @@ RTOL = 1e-12
 
 
 def _model() -> RationalModel:
-    """A loading system like the rig's: one step of dead time, a force-loop lag, a resonance / antiresonance pair."""
-    p1 = 0.99 * np.exp(2j * np.pi * 3.07 * DT)
-    z1 = 0.985 * np.exp(2j * np.pi * 3.15 * DT)
-    a = np.real(np.poly([0.5, p1, np.conj(p1)]))
-    b = np.real(np.poly([z1, np.conj(z1)]))
-    b *= np.sum(a) / np.sum(b)
-    return RationalModel(b=b, a=a, nk=1)
+    return rig_like_model(DT)
 
 
 class _Rig:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from loading_models import rig_like_model
 from scipy.signal import lfilter
 
 from rthm_mj.compensation import timing_adapt as ta
@@ -18,13 +19,7 @@ N_PULSE = 2048  # the plant's pulse response decays below 1e-3 of its start with
 
 
 def _model() -> RationalModel:
-    """A loading system like the rig's: one step of dead time, a force-loop lag, a resonance / antiresonance pair."""
-    p1 = 0.99 * np.exp(2j * np.pi * 3.07 * DT)
-    z1 = 0.985 * np.exp(2j * np.pi * 3.15 * DT)
-    a = np.real(np.poly([0.5, p1, np.conj(p1)]))
-    b = np.real(np.poly([z1, np.conj(z1)]))
-    b *= np.sum(a) / np.sum(b)
-    return RationalModel(b=b, a=a, nk=1)
+    return rig_like_model(DT)
 
 
 def _shifted_pulse(advance: float) -> np.ndarray:

@@ -34,6 +34,18 @@ _LOSS_K = (2.0 / np.pi) ** 2  # inflow_residual: (2 / pi)^2 acos(...) acos(...)
 
 # x / 0 is inf (numpy's arithmetic), not an exception; inlined into its caller: compiled (and cached) with it
 @njit(error_model="numpy", inline="always")
+def buhl_a(k, f_loss):
+    """``residual.buhl_induction``'s axial induction of one element with k above ``BUHL_K``, each line as numpy
+    computes it (also the fallback's loads, ``fallback_jit``)."""
+    fk2 = 2.0 * f_loss * k
+    g1 = fk2 - (10.0 / 9.0 - f_loss)
+    g2 = max(fk2 - f_loss * (4.0 / 3.0 - f_loss), 0.0)
+    g3 = fk2 - (25.0 / 9.0 - 2.0 * f_loss)
+    sq = math.sqrt(g2)
+    return 1.0 - 0.5 / max(sq, 1e-300) if abs(g3) < 1e-6 else (g1 - sq) / g3
+
+
+@njit(error_model="numpy", inline="always")  # as buhl_a
 def _resid(p, element, table, inv_step, n_cells, tan_ind):
     """``RotorBEM._resid`` of one element at ``p``: ``PolarTable.lookup`` (uniform) then ``inflow_residual``'s
     residual without drag in the induction, each line as numpy computes it. ``element``: (vx, vy, theta,
@@ -52,13 +64,8 @@ def _resid(p, element, table, inv_step, n_cells, tan_ind):
     cn = cl * cphi
     k = sig * cn / (4.0 * f_loss * sphi * sphi)
     if p > 0.0:
-        if k > BUHL_K:  # buhl_induction(k, f_loss)
-            fk2 = 2.0 * f_loss * k
-            g1 = fk2 - (10.0 / 9.0 - f_loss)
-            g2 = max(fk2 - f_loss * (4.0 / 3.0 - f_loss), 0.0)
-            g3 = fk2 - (25.0 / 9.0 - 2.0 * f_loss)
-            sq = math.sqrt(g2)
-            a = 1.0 - 0.5 / max(sq, 1e-300) if abs(g3) < 1e-6 else (g1 - sq) / g3
+        if k > BUHL_K:
+            a = buhl_a(k, f_loss)
         else:
             a = k / (1.0 + k)
         lhs = sphi / (1.0 - a)

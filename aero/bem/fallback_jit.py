@@ -33,6 +33,19 @@ _HALF_PI = 0.5 * np.pi
 
 _bracketed = bracket_jit.bracketed
 _resid_1 = jit._resid_1
+_buhl_a = bracket_jit.buhl_a
+
+
+@njit(error_model="numpy", inline="always")
+def _polar(p, theta, off, table, inv_step, n_cells):
+    """(cl, cd) of one element at inflow angle ``p``: ``PolarTable.lookup``, np.mod((alpha + pi) * inv_step,
+    n_cells) then the linear interpolation in the cell, as numpy computes it (inlined into the kernel)."""
+    x = ((p - theta) + _PI) * inv_step
+    x = x % n_cells
+    j = int(x)
+    w = x - j
+    row = off + j
+    return table[row, 0] + w * table[row, 1], table[row, 2] + w * table[row, 3]
 
 
 def _make_fallback(sources: str):
@@ -143,13 +156,7 @@ def _make_fallback(sources: str):
         for i in range(n):
             p = phi_state_out[i]
             phi_out[i] = p
-            x = ((p - theta[i]) + _PI) * inv_step  # PolarTable.lookup: np.mod((alpha + pi) * inv_step, n_cells)
-            x = x % n_cells
-            j = int(x)
-            w = x - j
-            row = off_all[i] + j
-            cl = table[row, 0] + w * table[row, 1]
-            cd = table[row, 2] + w * table[row, 3]
+            cl, cd = _polar(p, theta[i], off_all[i], table, inv_step, n_cells)
             active = live_f[i] != 0.0 and vx[i] > 0.0 and vy[i] > 0.0
             # inflow_residual on np.where(active, vx, 1.0), np.where(active, vy, 1.0); a, a' zeroed where inactive
             sphi = math.sin(p)
@@ -162,12 +169,7 @@ def _make_fallback(sources: str):
                 k = sigma_p[i] * (cl * cphi) / (4.0 * f_loss * sphi * sphi)
                 if p > 0.0:
                     if k > BUHL_K:  # buhl_induction(k, f_loss)
-                        fk2 = 2.0 * f_loss * k
-                        g1 = fk2 - (10.0 / 9.0 - f_loss)
-                        g2 = max(fk2 - f_loss * (4.0 / 3.0 - f_loss), 0.0)
-                        g3 = fk2 - (25.0 / 9.0 - 2.0 * f_loss)
-                        sq = math.sqrt(g2)
-                        a = 1.0 - 0.5 / max(sq, 1e-300) if abs(g3) < 1e-6 else (g1 - sq) / g3
+                        a = _buhl_a(k, f_loss)
                     else:
                         a = k / (1.0 + k)
                 else:  # the propeller brake: a = k / (k - 1) for k > 1, else 0
@@ -186,13 +188,7 @@ def _make_fallback(sources: str):
         for m in range(fixed.size):
             i = fixed[m]
             p = math.atan2(0.0, vy[i])
-            x = ((p - theta[i]) + _PI) * inv_step
-            x = x % n_cells
-            j = int(x)
-            w = x - j
-            row = off_all[i] + j
-            cl = table[row, 0] + w * table[row, 1]
-            cd = table[row, 2] + w * table[row, 3]
+            cl, cd = _polar(p, theta[i], off_all[i], table, inv_step, n_cells)
             q = 0.5 * rho * vy[i] * vy[i] * chord_all[i]
             sp, cp = math.sin(p), math.cos(p)
             phi_out[i] = p
