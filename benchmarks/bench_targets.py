@@ -6,7 +6,8 @@ One core (this process pinned to one CPU with ``os.sched_setaffinity``; medians 
 - the test loop's real-time factor (model time / wall time of the loop), one exchange's p99, the rotor step's
   median (3 blades x 19 nodes, 13 x 13 field), from the run's own per-exchange timing;
 Two cores (the pin released; ``--cores``):
-- ``rthm table`` (LC1-LC5 x its compensators, one shared reference per load case) on 2 worker processes;
+- ``rthm table`` (LC1-LC5 x its compensators, one shared reference per load case) on 2 worker processes, with
+  the oracle bound (the default) and without (``--no-oracle``);
 - ``rthm sweep`` of 60 runs (5 wind speeds x 3 compensators x 4 seeds, 380 s) on 1 and on 2 workers, with the
   speed-up (``--sweep-duration`` shortens the runs; ``--no-sweep`` leaves it out: it takes minutes).
 OpenFAST's figures beside ours (this kind of machine, idle; from the issue's measurement): full OpenFAST
@@ -70,19 +71,21 @@ def measure_one_core(repeats: int, cpu: int) -> dict:
     }
 
 
-def measure_table(cores: int) -> dict:
+def measure_table(cores: int, oracle: bool = True) -> dict:
+    """``rthm table`` (``oracle=False``: ``--no-oracle``, keys ``table_no_oracle_*``) on ``cores`` workers."""
     from rthm_mj.table import compute_table
 
     t0, c0 = time.perf_counter(), time.process_time()
     kids0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    rows = compute_table(workers=cores)
+    rows = compute_table(workers=cores, oracle=oracle)
     kids = resource.getrusage(resource.RUSAGE_CHILDREN)  # the worker processes, ended and waited for
     cpu = time.process_time() - c0 + (kids.ru_utime - kids0.ru_utime) + (kids.ru_stime - kids0.ru_stime)
+    key = "table" if oracle else "table_no_oracle"
     return {
-        "table_wall_s": time.perf_counter() - t0,
+        f"{key}_wall_s": time.perf_counter() - t0,
         # CPU of this process and its workers: idle cores need at least this over the number of cores
-        "table_cpu_s": cpu,
-        "table_runs": sum(len(v) for v in rows.values()),
+        f"{key}_cpu_s": cpu,
+        f"{key}_runs": sum(len(v) for v in rows.values()),
     }
 
 
@@ -121,6 +124,7 @@ def targets(m: dict, cores: int) -> list[tuple[str, str, float | None, bool | No
         ("one exchange p99 <= 0.5 ms", "test_loop_exchange_p99_ms", 0.5, "<="),
         ("aero step median <= 100 us", "test_loop_aero_step_median_us", 100.0, "<="),
         (f"rthm table on {cores} cores <= 15 s", "table_wall_s", 15.0, "<="),
+        ("  the same --no-oracle <= 15 s", "table_no_oracle_wall_s", 15.0, "<="),
         (f"rthm sweep of 60 runs on {cores} workers <= 120 s", f"sweep_{cores}_workers_s", 120.0, "<="),
         (f"sweep speed-up {cores} vs 1 worker >= 1.8", "sweep_speedup", 1.8, ">="),
     ]
@@ -148,6 +152,7 @@ def main(argv=None) -> int:
     os.sched_setaffinity(0, all_cpus)
     if not args.no_table:
         m.update(measure_table(args.cores))
+        m.update(measure_table(args.cores, oracle=False))
     if not args.no_sweep:
         m.update(measure_sweep(args.cores, args.sweep_duration))
     m["load_average_1min_at_end"] = os.getloadavg()[0]
@@ -175,11 +180,12 @@ def main(argv=None) -> int:
     )
     print(f"LC2 CPU time {m['lc2_cpu_s']:.2f} s (the wall time of an idle core; wall {m['lc2_wall_s']:.2f} s)")
     print(f"wind generation CPU {m['wind_generation_cpu_s']:.2f} s")
-    if "table_cpu_s" in m:
-        print(
-            f"rthm table CPU (this process + workers) {m['table_cpu_s']:.1f} s: {args.cores} idle cores need >= "
-            f"{m['table_cpu_s'] / args.cores:.1f} s"
-        )
+    for key, what in (("table", ""), ("table_no_oracle", " --no-oracle")):
+        if f"{key}_cpu_s" in m:
+            print(
+                f"rthm table{what} CPU (this process + workers) {m[f'{key}_cpu_s']:.1f} s: {args.cores} idle cores "
+                f"need >= {m[f'{key}_cpu_s'] / args.cores:.1f} s"
+            )
     print(f"physics exchange median {m['test_loop_physics_exchange_median_us']:.0f} us (20 MuJoCo steps)")
     print(
         f"one exchange: median {m['test_loop_exchange_median_ms']:.3f} ms, p99 {m['test_loop_exchange_p99_ms']:.3f}"

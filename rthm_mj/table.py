@@ -1,5 +1,6 @@
 """The paper's Tables 6-7: LC1-LC5 x {no compensation, adaptive}, J1-J3 of thrust and tower-top displacement, with
-the rows of ``preview-inverse`` (the default compensator) and the oracle bound of the same runs (``rthm_mj.oracle``).
+the rows of ``preview-inverse`` (the default compensator) and the oracle bound of the same runs (``rthm_mj.oracle``;
+``oracle=False`` leaves it out).
 
 Each load case is a few tasks (``rthm_mj.task_graph``): one ``prepare`` (its wind, its reference and the test
 rig's identification with the PRBS record, computed once and shared by its compensators, as
@@ -75,15 +76,18 @@ def _write(lc: int, out: str, write, *results) -> None:
     write(lc, dict(zip((c for c, _ in STRATEGIES), results, strict=True)), Path(out))
 
 
-def load_case_tasks(lc: int, duration, stash: Stash, out, write) -> list[Task]:
-    """The tasks of one load case in a topological order (prepare, the tests, the oracle, the writing)."""
+def load_case_tasks(lc: int, duration, stash: Stash, out, write, oracle: bool = True) -> list[Task]:
+    """The tasks of one load case in a topological order (prepare, the tests, the oracle unless ``oracle`` is
+    false, the writing)."""
     tasks = [Task(("prepare", lc), _prepare, (lc, duration, stash), cost=COST_S["prepare"])]
     for comp, _ in STRATEGIES:
         cost = COST_S.get(comp, COST_S["none"])
         tasks.append(Task(("test", lc, comp), _test, (lc, duration, comp, stash), (("prepare", lc),), cost))
-    tasks.append(Task(("oracle", lc), _oracle, (lc, duration, stash), (("test", lc, ORACLE_OF),), COST_S["oracle"]))
+    if oracle:
+        after = (("test", lc, ORACLE_OF),)
+        tasks.append(Task(("oracle", lc), _oracle, (lc, duration, stash), after, COST_S["oracle"]))
     if write is not None and out is not None:
-        deps = tuple(("oracle", lc) if c == ORACLE_OF else ("test", lc, c) for c, _ in STRATEGIES)
+        deps = tuple(("oracle", lc) if c == ORACLE_OF and oracle else ("test", lc, c) for c, _ in STRATEGIES)
         tasks.append(Task(("write", lc), _write, (lc, str(out), write), deps, COST_S["write"]))
     return tasks
 
@@ -91,7 +95,8 @@ def load_case_tasks(lc: int, duration, stash: Stash, out, write) -> list[Task]:
 class _Rows:
     """The table's rows and progress messages, from the tasks' results as they come."""
 
-    def __init__(self, progress=None):
+    def __init__(self, progress=None, oracle: bool = True):
+        self.oracle = oracle  # whether the preview-inverse row waits for its oracle
         self.rows: dict = {}
         self.msgs: list[str] = []
         self.progress = progress
@@ -101,7 +106,7 @@ class _Rows:
         kind, lc = key[:2]
         if kind == "prepare":
             self.references += 1
-        if kind not in ("test", "oracle") or key[2:] == (ORACLE_OF,):  # that row waits for its oracle
+        if kind not in ("test", "oracle") or (self.oracle and key[2:] == (ORACLE_OF,)):  # it waits for its oracle
             return
         by_comp = self.rows.setdefault(lc, {})
         comp = ORACLE_OF if kind == "oracle" else key[2]
@@ -114,10 +119,11 @@ class _Rows:
             self.progress(msg)
 
     def of(self, lc: int) -> dict:
-        """One load case's rows in the table's order (the oracle's before the preview-inverse row)."""
+        """One load case's rows in the table's order (the oracle's, where it ran, before the preview-inverse row)."""
         by_comp = self.rows[lc]
         keys = [c for c, _ in STRATEGIES]
-        keys.insert(keys.index(ORACLE_OF), "oracle")
+        if self.oracle:
+            keys.insert(keys.index(ORACLE_OF), "oracle")
         return {k: by_comp[k] for k in keys}
 
 
@@ -126,35 +132,43 @@ def table_load_case(task: dict) -> tuple[int, dict, list[str], int]:
     With ``task['write']`` (a top-level callable ``write(lc, {compensator: result}, out_dir)``, e.g. the CLI's
     files and figures) the load case's runs are written under ``task['out']``."""
     lc = task["lc"]
-    rows = _Rows(task.get("progress"))
+    oracle = task.get("oracle", True)
+    rows = _Rows(task.get("progress"), oracle)
     stash = Stash(shared=False)
     try:
-        run_graph(load_case_tasks(lc, task["duration"], stash, task.get("out"), task.get("write")), 1, rows)
+        tasks = load_case_tasks(lc, task["duration"], stash, task.get("out"), task.get("write"), oracle)
+        run_graph(tasks, 1, rows)
     finally:
         stash.close()
     return lc, rows.of(lc), rows.msgs, rows.references
 
 
-def compute_table(duration=None, lcs=None, out=None, progress=None, workers: int = 1, write=None) -> dict:
+def compute_table(
+    duration=None, lcs=None, out=None, progress=None, workers: int = 1, write=None, oracle: bool = True
+) -> dict:
     """{lc: {compensator: summary}} for the requested load cases (one shared reference per load case).
 
     ``workers``: the tasks of all load cases run on that many processes, this one included (1: each load case in
     turn, here);
-    ``write(lc, results, out)``: see ``table_load_case``."""
+    ``write(lc, results, out)``: see ``table_load_case``;
+    ``oracle=False``: without the oracle bound (~30 % of the table's CPU; every other number the same)."""
     if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 64:
         raise ConfigError(f"workers must be an integer in [1, 64], got {workers!r}")
+    if not isinstance(oracle, bool):
+        raise ConfigError(f"oracle must be true or false, got {oracle!r}")
     out = None if out is None else str(out)
     lcs = list(lcs or sorted(TABLE5))
     if workers == 1:
         done = {}
         for lc in lcs:
-            task = {"lc": lc, "duration": duration, "out": out, "write": write, "progress": progress}
+            task = {"lc": lc, "duration": duration, "out": out, "write": write, "progress": progress, "oracle": oracle}
             done[lc] = table_load_case(task)[1]
         return done
-    rows = _Rows(progress)
+    rows = _Rows(progress, oracle)
     stash = Stash(shared=True)
     try:
-        run_graph([t for lc in lcs for t in load_case_tasks(lc, duration, stash, out, write)], workers, rows)
+        tasks = [t for lc in lcs for t in load_case_tasks(lc, duration, stash, out, write, oracle)]
+        run_graph(tasks, workers, rows)
     finally:
         stash.close()
     return {lc: rows.of(lc) for lc in lcs}

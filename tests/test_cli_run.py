@@ -103,13 +103,15 @@ def test_bad_config_is_one_error_line(tmp_path, capsys):
     assert "config file not found" in capsys.readouterr().err
 
 
-def test_table_layout_with_paper_values(capsys):
-    rc = main(["table", "--lc", "1", "--duration", "30"])
+@pytest.mark.parametrize("no_oracle", [False, True])
+def test_table_layout_with_paper_values(capsys, no_oracle):
+    rc = main(["table", "--lc", "1", "--duration", "30"] + (["--no-oracle"] if no_oracle else []))
     assert rc == 0
     out = capsys.readouterr().out
     assert "rotor thrust" in out and "tower-top displacement" in out and "Test-Adaptive" in out
     assert "4.68" in out and "12.88" in out  # the paper's LC1 values printed beside ours
-    assert "Test-PrevInv" in out and "Oracle bound" in out  # our rows the paper does not have
+    assert "Test-PrevInv" in out  # our rows the paper does not have
+    assert ("Oracle bound" in out) is not no_oracle
 
 
 def test_run_streams_to_a_rerun_recording(tmp_path, monkeypatch, capsys):

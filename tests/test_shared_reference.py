@@ -91,9 +91,26 @@ def test_table_shares_one_reference_per_load_case_and_workers_agree():
         assert _numbers(parallel[1][comp]) == _numbers(alone.summary()), comp
 
 
+def test_table_without_the_oracle_has_the_same_other_numbers(tmp_path):
+    """``oracle=False`` (``rthm table --no-oracle``) leaves out the oracle row and its record, nothing else: every
+    other number as with the oracle, serial or on 2 workers, and the runs written without an oracle record."""
+    _, with_oracle, _, _ = table_load_case({"lc": 3, "duration": DUR, "out": None})
+    _, serial, msgs, _ = table_load_case({"lc": 3, "duration": DUR, "out": None, "oracle": False})
+    assert list(serial) == ["none", "adaptive", "preview-inverse"] and len(msgs) == 3
+    want = _numbers(with_oracle)
+    del want["oracle"], want["preview-inverse"]["oracle"]  # the bound, and the copy the run's metrics carry
+    assert _numbers(serial) == want
+    parallel = compute_table(DUR, [3], workers=2, oracle=False, out=tmp_path, write=_write_summary)
+    assert _numbers(parallel[3]) == want
+    written = json.loads((tmp_path / "LC3.json").read_text())
+    assert [has_oracle for _, _, has_oracle in written.values()] == [False, False, False]
+
+
 def test_bad_arguments():
     with pytest.raises(ConfigError, match="workers"):
         compute_table(DUR, [1], workers=0)
+    with pytest.raises(ConfigError, match="oracle must be true or false"):
+        compute_table(DUR, [1], oracle="no")
     with pytest.raises(ValueError, match="max_items"):
         ReferenceStore(0)
 

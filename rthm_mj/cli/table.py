@@ -12,9 +12,11 @@ from rthm_mj.config import RANGES
 def register(sub) -> None:
     p = sub.add_parser(
         "table",
-        help="reproduce the paper's Tables 6-7 (LC1-5 x no compensation / adaptive)",
-        description="Run LC1-LC5 with no compensation and with the adaptive compensator (one shared reference per "
-        "load case) and print J1, J2, J3 in the paper's layout with the published values beside ours.",
+        help="reproduce the paper's Tables 6-7 (LC1-5 x no compensation / adaptive, + preview-inverse, oracle)",
+        description="Run LC1-LC5 with no compensation, the adaptive compensator (the paper's two) and "
+        "preview-inverse (the default), each with the oracle bound of the preview-inverse run unless --no-oracle "
+        "(one shared reference per load case), and print J1, J2, J3 in the paper's layout with the published values "
+        "beside ours.",
     )
     p.add_argument(
         "--duration",
@@ -35,6 +37,12 @@ def register(sub) -> None:
         default=None,
         help="run the load cases in this many processes (default: the CPUs this process may use, at most one per "
         "load case; the results do not depend on it)",
+    )
+    p.add_argument(
+        "--no-oracle",
+        action="store_true",
+        help="leave out the oracle bound (true future + exact inverse of the loading system: a pulse response and "
+        "two closed-loop runs per load case, ~30 %% of the table's CPU); every other number is the same",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
@@ -85,6 +93,7 @@ def run(args) -> int:
             progress=lambda msg: print(msg, file=sys.stderr),
             workers=default_workers(args.workers, len(args.lc or TABLE5), len(STRATEGIES)),
             write=write_load_case,
+            oracle=not args.no_oracle,
         )
     rc = worst(code_for_status(s["status"]) for by_comp in rows.values() for s in by_comp.values())
     if args.json:
