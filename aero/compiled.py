@@ -6,7 +6,7 @@ stay the reference the tests compare with; they run where numba does not import 
 
 Compiled code is cached on disk (``cache=True``): numba writes it beside the source, in the installed package's
 ``__pycache__``, or, where that is not writable (a system-wide install), in the user's cache directory
-(``~/.cache/numba``; ``NUMBA_CACHE_DIR`` overrides both). The first run after an install compiles (~15 s of CPU for
+(``~/.cache/numba``; ``NUMBA_CACHE_DIR`` overrides both). The first run after an install compiles (~12 s of CPU for
 ``rthm run``, README Performance); later runs load the cache. Where no cache directory is writable at all, the
 kernels are compiled in memory at every start instead of failing.
 

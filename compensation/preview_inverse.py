@@ -61,7 +61,8 @@ def _step_kernel(buf, ints, g_rev, raw, delay, weights, ahead, leads, has_ahead,
     n = buf.size // 2
     pos = ints[0]
     if pos < 0:  # first call: the past and the gap hold the present desired force
-        buf[:] = desired_next
+        for i in range(buf.size):  # a loop, not buf[:] = x: the same values, ~1.3 s less to compile
+            buf[i] = desired_next
         pos = 0
     pos = (pos + 1) % n
     ints[0] = pos
@@ -95,7 +96,9 @@ def _step_kernel(buf, ints, g_rev, raw, delay, weights, ahead, leads, has_ahead,
         return out
     if d != delay[0]:
         delay[0] = d
-        weights[:] = _causal_cubic_kernel(d - int(d))
+        w = _causal_cubic_kernel(d - int(d))
+        for i in range(weights.size):  # as above
+            weights[i] = w[i]
     k = int(d)
     return np.dot(weights, raw[k : k + 4])
 

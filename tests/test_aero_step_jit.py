@@ -165,6 +165,7 @@ def test_the_bem_kernels_cache_keys_follow_the_constants_they_read():
     want = [sources_digest(residual, solver)]
     for kernel in (jit._resid_1, jit._warm_step):
         assert [c.cell_contents for c in kernel.py_func.__closure__] == want
+    assert [c.cell_contents for c in bracket_jit._resid.py_func.__closure__] == [sources_digest(residual)]
     (cell,) = bracket_jit.bracketed.py_func.__closure__
     assert cell.cell_contents == sources_digest(solver, residual)
     (cell,) = fallback_jit.fallback.py_func.__closure__

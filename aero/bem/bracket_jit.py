@@ -45,40 +45,50 @@ def buhl_a(k, f_loss):
     return 1.0 - 0.5 / max(sq, 1e-300) if abs(g3) < 1e-6 else (g1 - sq) / g3
 
 
-@njit(error_model="numpy", inline="always")  # as buhl_a
-def _resid(p, element, table, inv_step, n_cells, tan_ind):
-    """``RotorBEM._resid`` of one element at ``p``: ``PolarTable.lookup`` (uniform) then ``inflow_residual``'s
-    residual without drag in the induction, each line as numpy computes it. ``element``: (vx, vy, theta,
-    sigma', tip_c, hub_c, polar row offset)."""
-    vx, vy, theta, sig, tip_c, hub_c, off = element
-    x = ((p - theta) + math.pi) * inv_step  # lookup: np.mod((alpha + pi) * inv_step, n_cells)
-    x = x % n_cells
-    j = int(x)  # x.astype(np.intp)
-    w = x - j
-    row = off + j
-    cl = table[row, 0] + w * table[row, 1]
-    sphi = math.sin(p)
-    cphi = math.cos(p)
-    asphi = abs(sphi)
-    f_loss = _LOSS_K * math.acos(math.exp(-tip_c / asphi)) * math.acos(math.exp(-hub_c / asphi))
-    cn = cl * cphi
-    k = sig * cn / (4.0 * f_loss * sphi * sphi)
-    if p > 0.0:
-        if k > BUHL_K:
-            a = buhl_a(k, f_loss)
+def _make_resid(sources: str):
+    """``_resid`` as a closure over ``sources``, the digest of the file its Buhl threshold comes from
+    (``residual.BUHL_K``): compiled on its own (not inlined at its five call sites: ~1.4 s less to compile
+    after an install, the same arithmetic), so its cache key must follow that file (``rthm_mj.aero.compiled``)."""
+
+    def _resid(p, element, table, inv_step, n_cells, tan_ind):
+        """``RotorBEM._resid`` of one element at ``p``: ``PolarTable.lookup`` (uniform) then ``inflow_residual``'s
+        residual without drag in the induction, each line as numpy computes it. ``element``: (vx, vy, theta,
+        sigma', tip_c, hub_c, polar row offset)."""
+        _ = sources  # a closure cell: numba's cache key holds it
+        vx, vy, theta, sig, tip_c, hub_c, off = element
+        x = ((p - theta) + math.pi) * inv_step  # lookup: np.mod((alpha + pi) * inv_step, n_cells)
+        x = x % n_cells
+        j = int(x)  # x.astype(np.intp)
+        w = x - j
+        row = off + j
+        cl = table[row, 0] + w * table[row, 1]
+        sphi = math.sin(p)
+        cphi = math.cos(p)
+        asphi = abs(sphi)
+        f_loss = _LOSS_K * math.acos(math.exp(-tip_c / asphi)) * math.acos(math.exp(-hub_c / asphi))
+        cn = cl * cphi
+        k = sig * cn / (4.0 * f_loss * sphi * sphi)
+        if p > 0.0:
+            if k > BUHL_K:
+                a = buhl_a(k, f_loss)
+            else:
+                a = k / (1.0 + k)
+            lhs = sphi / (1.0 - a)
+        else:  # the propeller brake: sin(phi) (1 - k)
+            lhs = sphi * (1.0 - k)
+        inv_lambda = vx / vy
+        if tan_ind:
+            ct = cl * sphi
+            ct_term = sig * ct / (4.0 * f_loss * sphi)
+            rhs = (cphi - ct_term) * inv_lambda
         else:
-            a = k / (1.0 + k)
-        lhs = sphi / (1.0 - a)
-    else:  # the propeller brake: sin(phi) (1 - k)
-        lhs = sphi * (1.0 - k)
-    inv_lambda = vx / vy
-    if tan_ind:
-        ct = cl * sphi
-        ct_term = sig * ct / (4.0 * f_loss * sphi)
-        rhs = (cphi - ct_term) * inv_lambda
-    else:
-        rhs = cphi * inv_lambda
-    return lhs - rhs
+            rhs = cphi * inv_lambda
+        return lhs - rhs
+
+    return _resid
+
+
+_resid = njit(_make_resid(sources_digest(residual)), error_model="numpy")
 
 
 def _make_bracketed(sources: str):
