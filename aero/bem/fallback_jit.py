@@ -34,18 +34,8 @@ _HALF_PI = 0.5 * np.pi
 _bracketed = bracket_jit.bracketed
 _resid_1 = jit._resid_1
 _buhl_a = bracket_jit.buhl_a
-
-
-@njit(error_model="numpy", inline="always")
-def _polar(p, theta, off, table, inv_step, n_cells):
-    """(cl, cd) of one element at inflow angle ``p``: ``PolarTable.lookup``, np.mod((alpha + pi) * inv_step,
-    n_cells) then the linear interpolation in the cell, as numpy computes it (inlined into the kernel)."""
-    x = ((p - theta) + _PI) * inv_step
-    x = x % n_cells
-    j = int(x)
-    w = x - j
-    row = off + j
-    return table[row, 0] + w * table[row, 1], table[row, 2] + w * table[row, 3]
+_polar = jit.polar
+_fixed_node_loads = jit.fixed_node_loads
 
 
 def _make_fallback(sources: str):
@@ -184,16 +174,13 @@ def _make_fallback(sources: str):
             q = half_rho * w2 * chord_all[i] * live_f[i]
             fn_out[i] = q * (cl * cphi + cd * sphi)
             ft_out[i] = q * (cl * sphi - cd * cphi)
-        # AeroDyn's fixed-induction nodes (RotorBEM._fixed_loads): phi = atan2(0, Vy), W = |Vy|
+        # AeroDyn's fixed-induction nodes (a = 1, a' = 0)
         for m in range(fixed.size):
             i = fixed[m]
-            p = math.atan2(0.0, vy[i])
-            cl, cd = _polar(p, theta[i], off_all[i], table, inv_step, n_cells)
-            q = 0.5 * rho * vy[i] * vy[i] * chord_all[i]
-            sp, cp = math.sin(p), math.cos(p)
+            p, fn, ft = _fixed_node_loads(vy[i], theta[i], off_all[i], chord_all[i], table, inv_step, n_cells, rho)
             phi_out[i] = p
-            fn_out[i] = q * (cl * cp + cd * sp)
-            ft_out[i] = q * (cl * sp - cd * cp)
+            fn_out[i] = fn
+            ft_out[i] = ft
         thrust = np.dot(fn_out, w_thrust_all)  # fn @ w_thrust
         torque = np.dot(ft_out, w_torque_all)
         return 1, calls, slope_ok, thrust, torque

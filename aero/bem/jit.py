@@ -58,6 +58,29 @@ def _acos_exp(x):
     return math.acos(math.exp(x))
 
 
+@njit(inline="always")
+def polar(p, theta, off, table, inv_step, n_cells):
+    """(cl, cd) of one element at inflow angle ``p``: ``PolarTable.lookup``, np.mod((alpha + pi) * inv_step,
+    n_cells) then the linear interpolation in the cell, as numpy computes it (inlined into the kernels)."""
+    x = ((p - theta) + _PI) * inv_step
+    x = x % n_cells
+    j = int(x)
+    w = x - j
+    row = off + j
+    return table[row, 0] + w * table[row, 1], table[row, 2] + w * table[row, 3]
+
+
+@njit(inline="always")
+def fixed_node_loads(vy, theta, off, chord, table, inv_step, n_cells, rho):
+    """(phi, fn, ft) of one of AeroDyn's fixed-induction nodes (a = 1, a' = 0; ``RotorBEM._fixed_loads``):
+    phi = atan2(0, Vy), W = |Vy| (this kernel's and ``fallback_jit``'s)."""
+    p = math.atan2(0.0, vy)
+    cl, cd = polar(p, theta, off, table, inv_step, n_cells)
+    q = 0.5 * rho * vy * vy * chord
+    sp, cp = math.sin(p), math.cos(p)
+    return p, q * (cl * cp + cd * sp), q * (cl * sp - cd * cp)
+
+
 def _make_resid_1(sources: str):
     """``_resid_1`` as a closure over ``sources``, the digest of the files its constants come from (Buhl's
     threshold ``residual.BUHL_K``): numba freezes a kernel's globals and invalidates its cache on its own file
@@ -288,22 +311,11 @@ def _make_warm_step(sources: str):
             slope_out[m] = slope[m]
             thrust += fn * w_thrust[m]
             torque += ft * w_torque[m]
-        # AeroDyn's fixed-induction nodes (a = 1, a' = 0): phi = atan2(0, Vy), W = |Vy| (RotorBEM._fixed_loads)
+        # AeroDyn's fixed-induction nodes (a = 1, a' = 0)
         n_cells_f = float(n_cells)
         for m in range(fixed.size):
             i = fixed[m]
-            p = math.atan2(0.0, vy[i])
-            x = ((p - theta[i]) + _PI) * inv_step
-            x = x % n_cells_f
-            j = int(x)
-            w = x - j
-            row = off_all[i] + j
-            cl = table[row, 0] + w * table[row, 1]
-            cd = table[row, 2] + w * table[row, 3]
-            q = 0.5 * rho * vy[i] * vy[i] * chord_all[i]
-            sp, cp = math.sin(p), math.cos(p)
-            fn = q * (cl * cp + cd * sp)
-            ft = q * (cl * sp - cd * cp)
+            p, fn, ft = fixed_node_loads(vy[i], theta[i], off_all[i], chord_all[i], table, inv_step, n_cells_f, rho)
             phi_out[i] = p
             fn_out[i] = fn
             ft_out[i] = ft
