@@ -16,3 +16,26 @@ def rig_like_model(dt_s: float) -> RationalModel:
     b = np.real(np.poly([z1, np.conj(z1)]))
     b *= np.sum(a) / np.sum(b)
     return RationalModel(b=b, a=a, nk=1)
+
+
+def shifted_pulse(model: RationalModel, advance: float, n: int = 2048) -> np.ndarray:
+    """``n`` samples of the pulse response of ``model`` made faster by ``advance`` exchanges (0 <= advance <= 1):
+    the sampled response read between its samples, h'_k = (1 - a) h_k + a h_{k+1} (a shorter transport delay)."""
+    h = model.pulse_response(n + 1)
+    return (1.0 - advance) * h[:-1] + advance * h[1:]
+
+
+class FirRig:
+    """Command c_k -> load cell m_k = f0 + sum_j h_j (c_{k-j} - f0) + noise (the identification's pairing)."""
+
+    def __init__(self, h: np.ndarray, f0: float, noise: float, seed: int):
+        self.h = h
+        self.f0 = f0
+        self.past = np.zeros(h.size)  # newest first
+        self.noise = noise
+        self.rng = np.random.default_rng(seed)
+
+    def step(self, c: float) -> float:
+        self.past[1:] = self.past[:-1]
+        self.past[0] = c - self.f0
+        return self.f0 + float(self.h @ self.past) + self.noise * self.rng.standard_normal()

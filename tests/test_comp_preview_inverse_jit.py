@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 import pytest
-from loading_models import rig_like_model
+from loading_models import FirRig, rig_like_model, shifted_pulse
 
 from rthm_mj.compensation import preview_inverse as pi
 from rthm_mj.compensation import timing_adapt as ta
@@ -30,20 +30,9 @@ def _model() -> RationalModel:
     return rig_like_model(DT)
 
 
-class _Rig:
+def _Rig(advance: float, noise: float = 0.002, seed: int = 3) -> FirRig:
     """Command c_k -> load cell m_k through the model's pulse response made faster by ``advance`` exchanges."""
-
-    def __init__(self, advance: float, noise: float = 0.002, seed: int = 3):
-        h = _model().pulse_response(2049)
-        self.h = (1.0 - advance) * h[:-1] + advance * h[1:]
-        self.past = np.zeros(self.h.size)
-        self.rng = np.random.default_rng(seed)
-        self.noise = noise
-
-    def step(self, c: float) -> float:
-        self.past[1:] = self.past[:-1]
-        self.past[0] = c - F0
-        return F0 + float(self.h @ self.past) + self.noise * self.rng.standard_normal()
+    return FirRig(shifted_pulse(_model(), advance), F0, noise, seed)
 
 
 def _desired(n: int, seed: int = 2) -> np.ndarray:

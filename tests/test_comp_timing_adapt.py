@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from loading_models import rig_like_model
+from loading_models import FirRig, rig_like_model, shifted_pulse
 from scipy.signal import lfilter
 
 from rthm_mj.compensation import timing_adapt as ta
@@ -23,25 +23,7 @@ def _model() -> RationalModel:
 
 
 def _shifted_pulse(advance: float) -> np.ndarray:
-    """Pulse response of the model made faster by ``advance`` exchanges (0 <= advance <= 1): the sampled
-    response read between its samples, h'_k = (1 - a) h_k + a h_{k+1} (a shorter transport delay)."""
-    h = _model().pulse_response(N_PULSE + 1)
-    return (1.0 - advance) * h[:-1] + advance * h[1:]
-
-
-class _FirRig:
-    """Command c_k -> load cell m_k through the pulse response h (identification pairing), with noise."""
-
-    def __init__(self, h: np.ndarray, noise: float, seed: int):
-        self.h = h
-        self.past = np.zeros(h.size)  # newest first
-        self.noise = noise
-        self.rng = np.random.default_rng(seed)
-
-    def step(self, c: float) -> float:
-        self.past[1:] = self.past[:-1]
-        self.past[0] = c - F0
-        return F0 + float(self.h @ self.past) + self.noise * self.rng.standard_normal()
+    return shifted_pulse(_model(), advance, N_PULSE)
 
 
 def _desired(n: int, seed: int = 2) -> np.ndarray:
@@ -52,7 +34,7 @@ def _desired(n: int, seed: int = 2) -> np.ndarray:
 
 def _identified(noise: float = 0.002) -> tuple:
     u = F0 + 0.2 * mls(12)
-    rig = _FirRig(_shifted_pulse(0.0), noise, seed=1)
+    rig = FirRig(_shifted_pulse(0.0), F0, noise, seed=1)
     return u, np.array([rig.step(c) for c in u]), F0
 
 
@@ -60,7 +42,7 @@ def _identified(noise: float = 0.002) -> tuple:
 def test_the_estimate_converges_to_the_true_offset(advance):
     """Open loop: a rough command through a rig faster than the model by ``advance`` exchanges."""
     est = ta.TimingEstimator(_model(), F0)
-    rig = _FirRig(_shifted_pulse(advance), noise=0.002, seed=3)
+    rig = FirRig(_shifted_pulse(advance), F0, noise=0.002, seed=3)
     c = _desired(1500)
     seen = []
     for ck in c:
@@ -79,7 +61,7 @@ def test_the_estimate_converges_to_the_true_offset(advance):
 
 def test_with_a_correct_identification_nothing_is_applied():
     est = ta.TimingEstimator(_model(), F0)
-    rig = _FirRig(_shifted_pulse(0.0), noise=0.002, seed=4)
+    rig = FirRig(_shifted_pulse(0.0), F0, noise=0.002, seed=4)
     offsets, estimates = [], []
     for ck in _desired(3000, seed=5):
         est.sent(ck)
@@ -91,7 +73,7 @@ def test_with_a_correct_identification_nothing_is_applied():
     assert not any(offsets)  # so nothing moved, exactly
 
 
-def _track(comp: PreviewInverseCompensator, rig: _FirRig, f: np.ndarray) -> np.ndarray:
+def _track(comp: PreviewInverseCompensator, rig: FirRig, f: np.ndarray) -> np.ndarray:
     comp.reset()
     D = comp.lead_steps
     m_prev, err = F0, []
@@ -108,7 +90,7 @@ def test_the_compensator_follows_a_rig_that_became_faster():
     out = {}
     for adapt in (True, False):
         comp = PreviewInverseCompensator(DT, 0.012, broadband=_identified(), adapt_timing=adapt)
-        e = _track(comp, _FirRig(_shifted_pulse(0.6), noise=0.0, seed=6), f)
+        e = _track(comp, FirRig(_shifted_pulse(0.6), F0, noise=0.0, seed=6), f)
         out[adapt] = float(np.sqrt(np.mean(e[1500:] ** 2)))
         if adapt:
             assert comp.describe()["timing_offset_steps"] == pytest.approx(-0.6, abs=0.05)
