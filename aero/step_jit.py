@@ -233,8 +233,8 @@ class CompiledStep:
             rotor.n_residual_evals += passes
             rotor._slope = slope
             return thrust, torque
-        # counted as RotorBEM.loads counts its warm try and bracketed fallback (the slope: two residual passes)
-        rotor.n_residual_evals += passes + calls + (2 if slope_ok else 0)
+        # counted as RotorBEM.loads counts its warm try and bracketed fallback
+        rotor.n_residual_evals += passes + fallback_jit.residual_calls(calls, slope_ok)
         rotor.n_secant_fallbacks += warm_status == -1
         rotor._slope = slope if slope_ok else None
         return thrust, torque

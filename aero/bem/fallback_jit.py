@@ -195,6 +195,12 @@ fallback = (
 )
 
 
+def residual_calls(calls: int, slope_ok: bool) -> int:
+    """The residual evaluations of one ``fallback`` call as ``RotorBEM`` counts its bracketed solve: the solve's
+    ``calls`` and, where the slope was made, its two passes (``RotorBEM._root_slope``)."""
+    return calls + (2 if slope_ok else 0)
+
+
 def fallback_loads(kernel, vx, vy, theta, warm: bool, phi_prev):
     """``RotorBEM``'s bracketed solve, slope and loads by the compiled ``fallback``, for the rotor whose compiled warm
     step is ``kernel`` (``jit.JitKernel``): (thrust, torque, fn, ft, phi, phi_state, slope or None, residual
@@ -224,5 +230,4 @@ def fallback_loads(kernel, vx, vy, theta, warm: bool, phi_prev):
     )
     if status != 1:
         return None
-    # the slope's two residual passes are counted as RotorBEM._root_slope counts them
-    return thrust, torque, fn, ft, phi, phi_state, slope if slope_ok else None, calls + (2 if slope_ok else 0)
+    return thrust, torque, fn, ft, phi, phi_state, slope if slope_ok else None, residual_calls(calls, slope_ok)
