@@ -99,9 +99,9 @@ def _sent_kernel(b, a1, u, y, yh, ints, offset, command):
     yh[yh.size - 1] = yv + offset
 
 
-@njit
-def _minimum_kernel(J):
-    """``TimingEstimator._minimum``, compiled."""
+def _minimum(J):
+    """The trial shift at the least of the costs ``J`` (exchanges): the grid point, refined by the parabola
+    through it and its two neighbours (the grid's ends as they are); the numpy path's and, compiled, the kernel's."""
     k = np.argmin(J)
     if k == 0 or k == J.size - 1:
         return GRID[k]
@@ -109,6 +109,9 @@ def _minimum_kernel(J):
     h = GRID[1] - GRID[0]
     frac = 0.5 * (J[k - 1] - J[k + 1]) / den if den > 0.0 else 0.0
     return GRID[k] + h * min(max(frac, -0.5), 0.5)
+
+
+_minimum_kernel = njit(_minimum)
 
 
 @njit
@@ -227,19 +230,9 @@ class TimingEstimator:
         if n < WARMUP:
             return
         if n % SEARCH_EVERY == 0:
-            self._floats[0] = self._minimum()
+            self._floats[0] = _minimum(self._J)
         est = float(self._floats[0])
         target = est if abs(est) > DEAD_BAND_STEPS else 0.0
         target = min(max(target, self.lowest), self.highest)
         step = min(max(target - float(self._floats[1]), -RATE_STEPS), RATE_STEPS)
         self._floats[1] += step
-
-    def _minimum(self) -> float:
-        J = self._J
-        k = int(np.argmin(J))
-        if k == 0 or k == J.size - 1:
-            return float(GRID[k])
-        den = J[k - 1] - 2.0 * J[k] + J[k + 1]
-        h = GRID[1] - GRID[0]
-        frac = 0.5 * (J[k - 1] - J[k + 1]) / den if den > 0.0 else 0.0
-        return float(GRID[k] + h * min(max(frac, -0.5), 0.5))
