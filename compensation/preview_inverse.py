@@ -154,7 +154,7 @@ class PreviewInverseCompensator(Compensator):
         at most 0.3 ms per second of test) and shift the inverse by it. Default true.
     compiled : True (default): the per-exchange step (the target ring, the inverse's product, the timing estimate
         and its correction) by compiled kernels where numba runs (``compensation.compiled``: the numpy path's
-        arithmetic and order, the products by the same BLAS calls; ~5 instead of ~45 us an exchange); False: the
+        arithmetic and order, the products by the same BLAS calls; command_ahead ~7 instead of ~51 us); False: the
         numpy path, the reference ``tests/test_comp_preview_inverse_jit.py`` compares it with.
     """
 
