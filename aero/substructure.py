@@ -218,6 +218,17 @@ class AeroSubstructure:
         self.time_s += self.dt_s
         return sample
 
+    def prime(self) -> None:
+        """Run a step's compiled code once, so that the first exchange of a loop does not carry the load of that
+        code from numba's disk cache (the step kernel ~17 ms, the controller's ~3 ms, the first time in a
+        process): one step inside a snapshot, after which the rotor is exactly as it was (its state, warm start
+        and counters restored; the wind gather it leaves is keyed by the same instant and azimuth)."""
+        snap = self.snapshot()
+        try:
+            self.step(0.0)
+        finally:
+            self.restore(snap)
+
     def _loads_now(self, v_hub: float, omega: float, pitch: float) -> tuple[float, float]:
         """Rotor thrust and torque at ``time_s`` in the present state, hub moving at ``v_hub`` (BEM, warm)."""
         sin_psi, cos_psi = self._trig()

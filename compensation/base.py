@@ -14,7 +14,12 @@ study); ``dt`` and ``tau`` in the same time scale.
 from __future__ import annotations
 
 import abc
+import copy
 import math
+
+#: exchanges the shadow of ``Compensator.prime`` runs: every kernel of the built-in laws is called by then (the
+#: adaptive law's RLS update first runs on the 5th exchange, the preview-inverse timing estimate on the 2nd)
+PRIME_EXCHANGES = 8
 
 
 def check_positive(name: str, value, *, allow_none: bool = False):
@@ -153,6 +158,28 @@ class Compensator(abc.ABC):
         }
         out.update(self._estimates())
         return out
+
+    def prime(self, force_N: float) -> None:
+        """Run the command law's compiled code once before a loop's clock starts, so that its first exchanges
+        do not carry the load of that code from numba's disk cache (3-8 ms a kernel, the first time in a
+        process: 13 ms over the first two exchanges of preview-inverse; a lab link counts that as overruns).
+
+        A deep copy of this compensator takes ``PRIME_EXCHANGES`` exchanges at the constant force ``force_N``
+        (desired = measured; a look-ahead law gets it as its preview too); this compensator is not touched.
+        Best effort: a copy that cannot be made or a law that refuses the constant input is left alone (the
+        real exchange reports its own errors)."""
+        try:
+            shadow = copy.deepcopy(self)
+            f = float(force_N)
+            leads = tuple(getattr(shadow, "preview_leads", ()) or ())
+            ahead = getattr(shadow, "command_ahead", None) if leads else None
+            for _ in range(PRIME_EXCHANGES):
+                if ahead is not None:
+                    ahead(f, f, [f] * len(leads))
+                else:
+                    shadow.command(f, f)
+        except Exception:  # noqa: BLE001 (priming only saves time: nothing of the test depends on it)
+            return
 
     def linear_filter(self):
         """The command as a linear filter of the desired force at the present parameters, for a linear

@@ -87,6 +87,8 @@ class Rotor(Protocol):
 
     def step(self, hub_velocity_mps: float) -> RotorSample: ...
 
+    # optional: ``prime()``, run the step's compiled code once and leave the rotor as it was (``prime_pieces``)
+
 
 class Compensator(Protocol):
     """A delay compensator (``rthm_mj.compensation``): the motor command from the desired force of the next
@@ -97,6 +99,8 @@ class Compensator(Protocol):
     estimates: dict[str, float]
 
     def command(self, desired_next: float, measured: float) -> float: ...
+
+    # optional: ``prime(force_N)``, run the law's compiled code once, on a copy (``prime_pieces``)
 
 
 class LookAheadCompensator(Compensator, Protocol):
@@ -275,12 +279,14 @@ def run_loop(
     sink_every: int = 100,
     meta: dict | None = None,
     initial_force_N: float = 0.0,
+    prime: bool = True,
 ) -> RunRecord:
     """Run ``n_steps`` exchanges. ``compensator=None`` is the reference (ideal loading: ``apply_ideal_force``).
 
     ``initial_force_N`` (model scale) is the force the tower is preloaded with at the start (the previous desired
-    force of the first exchange). Never raises for a piece's failure or SIGINT: the status says what happened and
-    the record holds every exchange completed before it."""
+    force of the first exchange). ``prime``: ``prime_pieces`` first (a caller whose rig's clock is already
+    running, as a lab link's after its reset, primes before that and passes False). Never raises for a piece's
+    failure or SIGINT: the status says what happened and the record holds every exchange completed before it."""
     ideal = compensator is None
     meta = dict(meta or {})
     estimates = _EstimateChannels(compensator)
@@ -312,6 +318,8 @@ def run_loop(
         clean=clean,
     )
     try:
+        if prime:
+            prime_pieces(aero, compensator, initial_force_N)
         status = _loop(state)
     except KeyboardInterrupt:
         status = f"interrupted at t = {_time_of(rec):.3f} s (model)"
@@ -321,6 +329,17 @@ def run_loop(
     record = rec.record(meta, status)
     stream.send(record, rec.n)
     return record
+
+
+def prime_pieces(aero: Rotor, compensator: Compensator | None, force_N: float) -> None:
+    """Before the first exchange: the rotor and the compensator run their compiled code once where they can
+    (``prime()``, optional; neither is changed by it), so the first exchanges do not carry its load from numba's
+    disk cache. Without it the first exchange of a process took 34 ms on LC2 with preview-inverse (the next
+    8 ms), against 0.3 ms typical: on a lab link, overruns. ``force_N``: the preload (model scale)."""
+    for piece, args in ((aero, ()), (compensator, (float(force_N),))):
+        fn = getattr(piece, "prime", None) if piece is not None else None
+        if callable(fn):
+            fn(*args)
 
 
 def _time_of(rec: _Recorder) -> float:

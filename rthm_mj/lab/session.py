@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rthm_mj.hybrid import run_loop
+from rthm_mj.hybrid import prime_pieces, run_loop
 from rthm_mj.lab.client import LabRig, LinkStopped
 from rthm_mj.result import CHANNELS, HybridTestResult, RunRecord
 from rthm_mj.virtual_test import (
@@ -91,6 +91,9 @@ def run_lab_test(cfg, rig: LabRig, *, sink=None, reference: RunRecord | None = N
         ident = identify(cfg, rig, f0)  # with the PRBS record where the compensator needs it
         rig.raise_on_halt = False
         comp = make_compensator(cfg, ident)
+        # the compiled code loaded before the rig's clock starts at its reset, not in the first exchanges
+        # (which it made overruns: 34 ms on LC2)
+        prime_pieces(rotor, comp, f0)
         rig.reset(preload_N=f0)
         comp.reset()
         test = run_loop(
@@ -104,6 +107,7 @@ def run_lab_test(cfg, rig: LabRig, *, sink=None, reference: RunRecord | None = N
             meta=meta,
             initial_force_N=f0,
             limits=_limits(cfg),
+            prime=False,
         )
     except LinkStopped as exc:
         test = _empty_record(f"stopped during the identification over the link: {exc}", meta)
