@@ -10,7 +10,13 @@ aerodynamic feedback through the tower is in it) and, for the D future steps, th
 the increments of the previous pass's desired force, F_{i+1+k} = f_{i+1} + (f'_{i+1+k} - f'_{i+1}). The passes
 converge fast: only k <= D step increments are carried over (a plain fixed point on whole records would not: at
 the tower mode the aerodynamic damping exceeds the structural, and that iteration diverges there). Pass 1 starts
-from the test's own desired force; ``passes`` (default 2) and the last pass's change are reported.
+from the reference run's desired force (``attach_oracle``): the trajectory of perfect tracking, which the oracle
+approaches, and one that does not depend on the test's compensator, so neither does the bound. (Started from the
+test's own desired force, as it was, 2 passes left the bound depending on the compensator: on LC3 the tower-top
+J1 was 1.15 % from a ``none`` test, 0.67 % from a preview-inverse one, 0.64 % converged. Against 4 passes from
+the reference, on LC1-LC5 2 passes from it are within 0.007 pp, from a preview-inverse test's 0.036 pp, from a
+``none`` test's 0.51 pp: ``benchmarks/bench_oracle_start.py``.) ``passes`` (default 2) and the last pass's
+change are reported.
 """
 
 from __future__ import annotations
@@ -200,11 +206,16 @@ def attach_oracle(result: HybridTestResult, cfg: TestConfig, *, passes: int = 2,
     """Add "oracle" to ``result.metrics`` and its record to ``result.parts`` (``wind``: the test's, where the
     result no longer holds it)."""
     wind = result.parts.get("wind") if wind is None else wind
-    rec, change = run_oracle(cfg, wind, result.test["FDes_[N]"], passes=passes)
+    # the first guess: the reference's desired force (see the module docstring), the test's where it has none
+    ref = result.reference
+    start = "reference" if ref is not None and ref.n > 0 and "FDes_[N]" in ref.channels else "test"
+    guess = (ref if start == "reference" else result.test)["FDes_[N]"]
+    rec, change = run_oracle(cfg, wind, guess, passes=passes)
     om = compute_metrics(rec, result.reference, cfg)
     om["status"] = rec.status
     om["last_pass_change_N"] = change
     om["passes"] = passes
+    om["start"] = start
     k0 = _window(cfg, rec.n)
     if rec.n - k0 >= 16:
         om["tracking"] = tracking_criteria(rec["FDes_[N]"][k0:], rec["FMeas_[N]"][k0:], cfg.dt_exchange_s)

@@ -5,7 +5,8 @@ the rows of ``preview-inverse`` (the default compensator) and the oracle bound o
 Each load case is a few tasks (``rthm_mj.task_graph``): one ``prepare`` (its wind, its reference and the test
 rig's identification with the PRBS record, computed once and shared by its compensators, as
 ``shared_reference.ReferenceStore`` shares them), one test per compensator, the oracle after the preview-inverse
-test (it starts from that test's desired force) and, with ``write``, the writing of its runs. With
+test (whose row it joins; it starts from the reference's desired force) and, with ``write``, the writing of its
+runs. With
 ``workers > 1`` the tasks of all load cases run on that many processes (this one included), longest remaining
 chain first, so every worker is busy to the end; the wind field reaches the tests through a memory-mapped file
 (``task_graph.Stash``). Every number is the same as when the tasks run one after another in one process.
@@ -28,7 +29,7 @@ from rthm_mj.virtual_test import identify_test_rig, make_wind, run_reference, ru
 OBJECTS = tuple((q.key, q.label) for q in SYNC_QUANTITIES)
 STRATEGIES = (("none", "Test"), ("adaptive", "Test-Adaptive"), ("preview-inverse", "Test-PrevInv"))
 ORACLE = ("oracle", "Oracle bound")
-ORACLE_OF = "preview-inverse"  # the test whose rig, wind, seed, noise and desired force the oracle takes
+ORACLE_OF = "preview-inverse"  # the test whose rig, wind, seed and noise the oracle takes (and whose row it joins)
 
 #: Estimated CPU seconds of each task (LC2, 380 s; the order of the tasks on the workers only reads their ratios).
 COST_S = {"prepare": 2.3, "none": 1.25, "adaptive": 1.9, "preview-inverse": 2.2, "oracle": 3.0, "write": 1.5}

@@ -88,3 +88,21 @@ def test_oracle_without_noise_reaches_the_floor(lc2):
     assert sp["prediction_share"] + sp["inversion_share"] + sp["noise_share"] == pytest.approx(1.0, abs=1e-12)
     assert set(res.metrics["tracking"]) >= {"delay_ms", "nrmse_percent", "peak_error_percent"}
     assert np.all(np.isfinite(res.metrics["transfer"]["gain"]))
+
+
+def test_the_oracle_does_not_depend_on_the_tests_compensator(lc2):
+    # the bound of the rig, wind, seed and noise: its first guess is the reference's desired force, which no
+    # compensator changes, so a poorly tracking test (none) gets the bound of a good one, bit for bit
+    cfg, wind = lc2
+    cfg = cfg.replace(duration_full_s=20.0)
+    ref = vt.run_reference(cfg, wind)
+    bounds, records, tests = {}, {}, {}
+    for name in ("none", "preview-inverse"):
+        res = vt.run_test(cfg.replace(compensator=name), wind=wind, reference=ref)
+        attach_diagnostics(res, cfg.replace(compensator=name))
+        bounds[name] = res.metrics["oracle"]
+        records[name], tests[name] = res.parts["oracle_record"], res.test
+        assert bounds[name]["start"] == "reference" and bounds[name]["status"] == "completed"
+    assert not np.array_equal(tests["none"]["FDes_[N]"], tests["preview-inverse"]["FDes_[N]"])  # the tests differ
+    assert bounds["none"] == bounds["preview-inverse"]
+    assert np.array_equal(records["none"]["FMeas_[N]"], records["preview-inverse"]["FMeas_[N]"])

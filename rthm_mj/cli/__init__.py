@@ -85,6 +85,9 @@ def _refuse_empty_strings(args: argparse.Namespace) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    # no command renders with MuJoCo: its import then skips loading an OpenGL backend (GLFW, ~40 ms a process,
+    # the sweep's and the table's spawned workers too, which inherit it); a value the user set is kept
+    os.environ.setdefault("MUJOCO_GL", "disable")
     _Parser._json_argv = "--json" in argv
     try:
         args = build_parser().parse_args(argv)
