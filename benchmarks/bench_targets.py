@@ -5,6 +5,7 @@ One core (this process pinned to one CPU with ``os.sched_setaffinity``; medians 
   metrics), after one short warm-up run (numba's compiled kernels loaded from their cache);
 - the test loop's real-time factor (model time / wall time of the loop), one exchange's p99, the rotor step's
   median (3 blades x 19 nodes, 13 x 13 field), from the run's own per-exchange timing;
+- one ``rthm run --lc 2 --json --no-oracle`` in a fresh interpreter: start to exit, and its worst exchange;
 Two cores (the pin released; ``--cores``):
 - ``rthm table`` (LC1-LC5 x its compensators, one shared reference per load case) on 2 worker processes, with
   the oracle bound (the default) and without (``--no-oracle``);
@@ -68,6 +69,27 @@ def measure_one_core(repeats: int, cpu: int) -> dict:
         "wind_generation_s": statistics.median(winds),
         "wind_generation_cpu_s": statistics.median(wind_cpus),
         **{f"test_loop_{k}": v for k, v in med.items()},
+    }
+
+
+def measure_fresh_process(cpu: int) -> dict:
+    """One ``rthm run --lc 2 --json --no-oracle`` in a new interpreter pinned to ``cpu``: what a user's command
+    takes from start to exit, and its worst exchange (the first exchanges of a process are where compiled code
+    would load from numba's cache; ``rthm_mj.hybrid.prime_pieces`` loads it before the loop)."""
+    import subprocess
+
+    code = "import sys; from rthm_mj.cli import main; sys.exit(main())"
+    argv = [sys.executable, "-c", code, "run", "--lc", "2", "--json", "--no-oracle"]
+    t0 = time.perf_counter()
+    out = subprocess.run(argv, capture_output=True, text=True, preexec_fn=lambda: os.sched_setaffinity(0, {cpu}))
+    wall = time.perf_counter() - t0
+    if out.returncode != 0:
+        raise RuntimeError(f"rthm run failed ({out.returncode}): {out.stderr[-500:]}")
+    d = json.loads(out.stdout)
+    return {
+        "fresh_process_s": wall,
+        "fresh_process_run_wall_s": d["wall_s"],
+        "fresh_process_exchange_max_ms": d["timing"]["exchange_max_ms"],
     }
 
 
@@ -149,6 +171,7 @@ def main(argv=None) -> int:
     all_cpus = os.sched_getaffinity(0)
     m = {"cpu_count": os.cpu_count(), "load_average_1min_at_start": os.getloadavg()[0]}
     m.update(measure_one_core(args.repeats, args.cpu))
+    m.update(measure_fresh_process(args.cpu))
     os.sched_setaffinity(0, all_cpus)
     if not args.no_table:
         m.update(measure_table(args.cores))
@@ -190,6 +213,11 @@ def main(argv=None) -> int:
     print(
         f"one exchange: median {m['test_loop_exchange_median_ms']:.3f} ms, p99 {m['test_loop_exchange_p99_ms']:.3f}"
         f" ms, max {m['test_loop_exchange_max_ms']:.3f} ms (the deadline a hard real-time link must meet)"
+    )
+    print(
+        f"a fresh `rthm run --lc 2 --json --no-oracle` (one core): {m['fresh_process_s']:.2f} s from start to exit "
+        f"(the run {m['fresh_process_run_wall_s']:.2f} s of it), worst exchange "
+        f"{m['fresh_process_exchange_max_ms']:.3f} ms"
     )
     return 0
 
