@@ -90,7 +90,7 @@ def test_priming_runs_the_law_on_a_copy_and_leaves_the_compensator_as_it_was(ide
 def test_priming_is_best_effort(ident):
     cfg, idn, f0 = ident
     comp = make_compensator(cfg.replace(compensator="none"), idn)
-    comp.unpicklable = (x for x in ())  # a generator cannot be deep-copied: priming is skipped, nothing raised
+    vars(comp)["held_open"] = (x for x in ())  # a generator cannot be deep-copied: priming is skipped, no error
     comp.prime(f0)
     assert comp.command(f0, f0) == f0
 
