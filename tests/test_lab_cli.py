@@ -86,3 +86,33 @@ def test_lab_run_without_a_rig_exits_4_with_a_json_error(capsys):
 def test_nothing_listens_beyond_loopback_without_the_flag(argv, text, capsys):
     assert main(argv) == 2
     assert text in capsys.readouterr().err
+
+
+def test_the_lab_session_primes_before_the_tests_segment_and_survives_a_failing_prime(tmp_path, capsys, monkeypatch):
+    # the rig's clock starts at its reset: the compiled code must be loaded before the test's reset, not in its
+    # first exchanges; a piece that fails to prime is not the session's end (the loop reports its own errors)
+    import rthm_mj.lab.session as session
+    from rthm_mj.lab.client import LabRig
+
+    resets, seen = [], []
+    reset = LabRig.reset
+    monkeypatch.setattr(LabRig, "reset", lambda self, *a, **k: resets.append(1) or reset(self, *a, **k))
+
+    def failing_prime(aero, comp, force_N):
+        seen.append((len(resets), aero is not None, comp is not None))
+        raise RuntimeError("a piece that cannot prime")
+
+    monkeypatch.setattr(session, "prime_pieces", failing_prime)
+    cfg = tmp_path / "short.toml"
+    cfg.write_text(
+        'lc = 2\nduration_full_s = 12.0\nidentification_s = 1.0\nmetrics_skip_full_s = 2.0\ncompensator = "adaptive"\n'
+    )
+    proc, addr = start_emulator("--config", str(cfg))
+    try:
+        rc = main(["lab", "run", "--rig", addr, "--config", str(cfg), "--json"])
+        out = json.loads(capsys.readouterr().out)
+    finally:
+        proc.kill()
+    assert rc == 0 and out.get("status") == "completed", out
+    assert seen == [(2, True, True)]  # after the two identification segments, before the test's (the third)
+    assert len(resets) == 3

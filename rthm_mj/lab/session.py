@@ -92,8 +92,12 @@ def run_lab_test(cfg, rig: LabRig, *, sink=None, reference: RunRecord | None = N
         rig.raise_on_halt = False
         comp = make_compensator(cfg, ident)
         # the compiled code loaded before the rig's clock starts at its reset, not in the first exchanges
-        # (which it made overruns: 34 ms on LC2)
-        prime_pieces(rotor, comp, f0)
+        # (which it made overruns: 34 ms on LC2); a piece that fails here fails again in the loop's first
+        # exchange, which records it as run_loop records any failure
+        try:
+            prime_pieces(rotor, comp, f0)
+        except Exception:  # noqa: BLE001
+            pass
         rig.reset(preload_N=f0)
         comp.reset()
         test = run_loop(
