@@ -7,7 +7,12 @@ prints J1 / J3 of thrust and tower-top displacement after 1 and ``--passes`` pas
 pass's change (N rms) and the largest |J - J_converged| (percentage points), J_converged being ``--converged``
 passes from the reference. A bound that depends on the guess depends on the test's compensator.
 
-    python benchmarks/bench_oracle_start.py [--lc 1 2 3 4 5] [--duration 380] [--passes 2] [--converged 4] [--json]
+``--tower as-built``: the as-built tower in the test against the design tower's reference (the reference's
+trajectory is then not the rig's perfect tracking); J_converged is then ``--converged`` passes from the
+preview-inverse test.
+
+    python benchmarks/bench_oracle_start.py [--lc 1 2 3 4 5] [--duration 380] [--passes 2] [--converged 4]
+        [--tower design] [--json]
 """
 
 from __future__ import annotations
@@ -28,11 +33,12 @@ def _bound(cfg, wind, reference, guess, passes: int) -> dict:
     return {"change_N": change, "J": [om[a][b] for a, b in KEYS]}
 
 
-def measure(lc: int, duration, passes: int, converged: int) -> dict:
+def measure(lc: int, duration, passes: int, converged: int, tower: str = "design") -> dict:
     from rthm_mj.loadcases import load_case
     from rthm_mj.virtual_test import make_wind, run_reference, run_test
 
     base = load_case(lc) if duration is None else load_case(lc, duration_full_s=duration)
+    base = base.replace(tower=tower, reference_tower="design")
     cfg = base.replace(compensator="preview-inverse")
     wind = make_wind(cfg)
     reference = run_reference(cfg, wind)
@@ -40,14 +46,15 @@ def measure(lc: int, duration, passes: int, converged: int) -> dict:
     for comp in ("none", "preview-inverse"):
         test = run_test(base.replace(compensator=comp), wind=wind, reference=reference).test
         guesses[f"test {comp}"] = test["FDes_[N]"]
-    ref_j = _bound(cfg, wind, reference, guesses["reference"], converged)["J"]
+    first = "reference" if tower == "design" else "test preview-inverse"
+    ref_j = _bound(cfg, wind, reference, guesses[first], converged)["J"]
     rows = {}
     for name, guess in guesses.items():
         for p in sorted({1, passes}):
             b = _bound(cfg, wind, reference, guess, p)
             b["max_dJ_pp"] = max(abs(x - y) for x, y in zip(b["J"], ref_j, strict=True))
             rows[f"{name}, {p} pass{'es' if p > 1 else ''}"] = b
-    return {"converged_J": ref_j, "rows": rows}
+    return {"converged_from": first, "converged_J": ref_j, "rows": rows}
 
 
 def main(argv=None) -> int:
@@ -56,16 +63,17 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=None, help="full-scale s (default: the load case's)")
     p.add_argument("--passes", type=int, default=2)
     p.add_argument("--converged", type=int, default=4)
+    p.add_argument("--tower", default="design", help="the test's tower (the reference's is the design tower)")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    out = {f"LC{lc}": measure(lc, args.duration, args.passes, args.converged) for lc in args.lc}
+    out = {f"LC{lc}": measure(lc, args.duration, args.passes, args.converged, args.tower) for lc in args.lc}
     if args.json:
         print(json.dumps(out, indent=1))
         return 0
     head = "thrust J1 / J3, displacement J1 / J3 (%)"
     for lc, m in out.items():
         conv = " / ".join(f"{x:.4f}" for x in m["converged_J"])
-        print(f"{lc}: converged ({args.converged} passes from the reference) {head}: {conv}")
+        print(f"{lc}: converged ({args.converged} passes from the {m['converged_from']}) {head}: {conv}")
         for name, b in m["rows"].items():
             js = " / ".join(f"{x:.4f}" for x in b["J"])
             print(f"  {name:<32} {js}   change {b['change_N']:.2e} N   max |dJ| {b['max_dJ_pp']:.4f} pp")

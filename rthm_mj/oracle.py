@@ -10,13 +10,16 @@ aerodynamic feedback through the tower is in it) and, for the D future steps, th
 the increments of the previous pass's desired force, F_{i+1+k} = f_{i+1} + (f'_{i+1+k} - f'_{i+1}). The passes
 converge fast: only k <= D step increments are carried over (a plain fixed point on whole records would not: at
 the tower mode the aerodynamic damping exceeds the structural, and that iteration diverges there). Pass 1 starts
-from the reference run's desired force (``attach_oracle``): the trajectory of perfect tracking, which the oracle
-approaches, and one that does not depend on the test's compensator, so neither does the bound. (Started from the
-test's own desired force, as it was, 2 passes left the bound depending on the compensator: on LC3 the tower-top
-J1 was 1.15 % from a ``none`` test, 0.67 % from a preview-inverse one, 0.64 % converged. Against 4 passes from
-the reference, on LC1-LC5 2 passes from it are within 0.007 pp, from a preview-inverse test's 0.036 pp, from a
-``none`` test's 0.51 pp: ``benchmarks/bench_oracle_start.py``.) ``passes`` (default 2) and the last pass's
-change are reported.
+(``attach_oracle``) from the reference run's desired force where the reference is of the test's tower (the
+default): the trajectory of perfect tracking on this rig, which the oracle approaches, and one that does not
+depend on the test's compensator, so neither does the bound. (Started from the test's own desired force, 2 passes
+left the bound depending on the compensator: on LC3 the tower-top J1 was 1.15 % from a ``none`` test, 0.67 % from
+a preview-inverse one, 0.64 % converged. Against 4 passes from the reference, on LC1-LC5 2 passes from it are
+within 0.007 pp, from a preview-inverse test's 0.036 pp, from a ``none`` test's 0.51 pp.) With another reference
+tower (the as-built tower against the design reference) the reference's trajectory is not this rig's perfect
+tracking, and pass 1 starts from the test's own desired force: on LC2 2 passes from the reference leave the
+tower-top J1 0.08 pp from converged, from the preview-inverse test 0.0013 pp (``benchmarks/bench_oracle_start.py
+--tower as-built``). ``passes`` (default 2), the start and the last pass's change are reported.
 """
 
 from __future__ import annotations
@@ -206,9 +209,11 @@ def attach_oracle(result: HybridTestResult, cfg: TestConfig, *, passes: int = 2,
     """Add "oracle" to ``result.metrics`` and its record to ``result.parts`` (``wind``: the test's, where the
     result no longer holds it)."""
     wind = result.parts.get("wind") if wind is None else wind
-    # the first guess: the reference's desired force (see the module docstring), the test's where it has none
+    # the first guess: the reference's desired force where the reference is of the test's tower (see the module
+    # docstring), else the test's
     ref = result.reference
-    start = "reference" if ref is not None and ref.n > 0 and "FDes_[N]" in ref.channels else "test"
+    usable = ref is not None and ref.n > 0 and "FDes_[N]" in ref.channels
+    start = "reference" if usable and cfg.reference_tower == cfg.tower else "test"
     guess = (ref if start == "reference" else result.test)["FDes_[N]"]
     rec, change = run_oracle(cfg, wind, guess, passes=passes)
     om = compute_metrics(rec, result.reference, cfg)

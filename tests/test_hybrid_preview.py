@@ -106,3 +106,13 @@ def test_the_oracle_does_not_depend_on_the_tests_compensator(lc2):
     assert not np.array_equal(tests["none"]["FDes_[N]"], tests["preview-inverse"]["FDes_[N]"])  # the tests differ
     assert bounds["none"] == bounds["preview-inverse"]
     assert np.array_equal(records["none"]["FMeas_[N]"], records["preview-inverse"]["FMeas_[N]"])
+
+
+def test_with_a_reference_of_another_tower_the_oracle_starts_from_the_test(lc2):
+    # the design tower's reference is not the as-built rig's perfect tracking (as-built LC2: 2 passes from it are
+    # 0.08 pp from converged, from the test 0.0013 pp): the bound starts from the test's desired force there
+    cfg, wind = lc2
+    cfg = cfg.replace(duration_full_s=20.0, tower="as-built", reference_tower="design")
+    res = vt.run_test(cfg, wind=wind)
+    attach_diagnostics(res, cfg)
+    assert res.metrics["oracle"]["start"] == "test" and res.metrics["oracle"]["status"] == "completed"
