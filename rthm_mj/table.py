@@ -23,13 +23,11 @@ from rthm_mj.objects import SYNC_QUANTITIES
 from rthm_mj.oracle import attach_oracle, tracking_diagnostics
 from rthm_mj.paper_values import PAPER_TABLES_6_7
 from rthm_mj.shared_reference import narrowband
+from rthm_mj.table_rows import ORACLE, ORACLE_OF, STRATEGIES
 from rthm_mj.task_graph import Stash, Task, run_graph
 from rthm_mj.virtual_test import identify_test_rig, make_wind, run_reference, run_test
 
 OBJECTS = tuple((q.key, q.label) for q in SYNC_QUANTITIES)
-STRATEGIES = (("none", "Test"), ("adaptive", "Test-Adaptive"), ("preview-inverse", "Test-PrevInv"))
-ORACLE = ("oracle", "Oracle bound")
-ORACLE_OF = "preview-inverse"  # the test whose rig, wind, seed and noise the oracle takes (and whose row it joins)
 
 #: Estimated CPU seconds of each task (LC2, 380 s; the order of the tasks on the workers only reads their ratios).
 COST_S = {"prepare": 2.3, "none": 1.25, "adaptive": 1.9, "preview-inverse": 2.2, "oracle": 3.0, "write": 1.5}
@@ -145,14 +143,23 @@ def table_load_case(task: dict) -> tuple[int, dict, list[str], int]:
 
 
 def compute_table(
-    duration=None, lcs=None, out=None, progress=None, workers: int = 1, write=None, oracle: bool = True
+    duration=None, lcs=None, out=None, progress=None, workers: int = 1, write=None, oracle: bool = True, pool=None
 ) -> dict:
     """{lc: {compensator: summary}} for the requested load cases (one shared reference per load case).
 
     ``workers``: the tasks of all load cases run on that many processes, this one included (1: each load case in
-    turn, here);
+    turn, here); ``pool``: the spawned ones, started earlier (``task_graph.start_pool(workers, ("rthm_mj.table",))``:
+    the CLI starts them before it imports this module), shut down when the table is done;
     ``write(lc, results, out)``: see ``table_load_case``;
     ``oracle=False``: without the oracle bound (~30 % of the table's CPU; every other number the same)."""
+    try:
+        return _compute_table(duration, lcs, out, progress, workers, write, oracle, pool)
+    finally:  # run_graph shuts a pool down when it ends; this covers a refusal before it (a no-op after it)
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _compute_table(duration, lcs, out, progress, workers, write, oracle, pool) -> dict:
     if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 64:
         raise ConfigError(f"workers must be an integer in [1, 64], got {workers!r}")
     if not isinstance(oracle, bool):
@@ -169,7 +176,7 @@ def compute_table(
     stash = Stash(shared=True)
     try:
         tasks = [t for lc in lcs for t in load_case_tasks(lc, duration, stash, out, write, oracle)]
-        run_graph(tasks, workers, rows)
+        run_graph(tasks, workers, rows, pool=pool)
     finally:
         stash.close()
     return {lc: rows.of(lc) for lc in lcs}

@@ -63,13 +63,46 @@ def _check(tasks: list[Task]) -> None:
         seen.add(t.key)
 
 
-def run_graph(tasks: Iterable[Task], workers: int = 1, on_done: Callable | None = None) -> dict:
+def _import(modules: tuple[str, ...]) -> None:
+    """A spawned worker's start: import what its tasks will need (``start_pool``)."""
+    import importlib
+
+    for name in modules:
+        importlib.import_module(name)
+
+
+def _started() -> None:
+    """A no-op task: handed to each worker at once, so that the pool spawns them now (it spawns on demand)."""
+
+
+def start_pool(workers: int, preload: tuple[str, ...] = ()) -> ProcessPoolExecutor | None:
+    """The ``workers - 1`` spawned processes of a later ``run_graph(..., pool=...)``, started now and importing
+    ``preload`` (module names) while this process does its own imports: a spawned process spends ~2 s importing
+    before its first task, which otherwise starts only when ``run_graph`` does. None for ``workers <= 1``. The
+    caller hands it to ``run_graph`` (which shuts it down) or shuts it down itself
+    (``shutdown(cancel_futures=True)``)."""
+    if workers <= 1:
+        return None
+    ex = ProcessPoolExecutor(
+        max_workers=workers - 1, mp_context=get_context("spawn"), initializer=_import, initargs=(tuple(preload),)
+    )
+    for _ in range(workers - 1):
+        ex.submit(_started)
+    return ex
+
+
+def run_graph(
+    tasks: Iterable[Task], workers: int = 1, on_done: Callable | None = None, pool: ProcessPoolExecutor | None = None
+) -> dict:
     """{key: result} of every task; ``on_done(key, result)`` in this process as each one finishes. ``workers``:
     processes in all, this one included (it runs tasks in its main thread, so Ctrl-C stops its task as in a
-    serial run, while a helper thread keeps the ``workers - 1`` spawned ones fed)."""
+    serial run, while a helper thread keeps the ``workers - 1`` spawned ones fed). ``pool``: those spawned ones,
+    started earlier by ``start_pool(workers)``; ``run_graph`` shuts it down when it ends, as the pool it makes."""
     tasks = list(tasks)
     _check(tasks)
     if workers == 1 or len(tasks) <= 1:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
         results: dict = {}
         for t in tasks:
             results[t.key] = t.fn(*t.args, *(results[d] for d in t.deps))
@@ -78,7 +111,7 @@ def run_graph(tasks: Iterable[Task], workers: int = 1, on_done: Callable | None 
         return results
     state = _State(tasks, on_done)
     n_pool = min(workers, len(tasks)) - 1
-    ex = ProcessPoolExecutor(max_workers=n_pool, mp_context=get_context("spawn"))
+    ex = pool if pool is not None else ProcessPoolExecutor(max_workers=n_pool, mp_context=get_context("spawn"))
     feeder = threading.Thread(target=_feed, args=(state, ex, n_pool), name="rthm-task-feeder", daemon=True)
     feeder.start()
     try:

@@ -83,3 +83,33 @@ def test_stash_shares_arrays_with_workers_read_only_and_cleans_up():
     local.close()
     with pytest.raises(KeyError):
         local.get("a")
+
+
+def _modules_loaded(names):
+    import sys
+
+    return [n for n in names if n in sys.modules]
+
+
+def test_a_pool_started_early_has_imported_its_modules_and_run_graph_uses_and_ends_it():
+    from rthm_mj.task_graph import start_pool
+
+    assert start_pool(1, ("json",)) is None  # no spawned worker for one process
+    pool = start_pool(2, ("colorsys", "fractions"))
+    # the worker imported the preload at its start, before any task of the graph
+    assert pool.submit(_modules_loaded, ("colorsys", "fractions")).result(timeout=60) == ["colorsys", "fractions"]
+    assert run_graph(_graph(), 2, pool=pool) == run_graph(_graph(), 1)
+    with pytest.raises(RuntimeError):  # shut down by run_graph, as a pool it made
+        pool.submit(abs, 1)
+
+
+def test_a_table_refused_before_its_tasks_ends_the_pool_it_was_given():
+    from rthm_mj.errors import ConfigError
+    from rthm_mj.table import compute_table
+    from rthm_mj.task_graph import start_pool
+
+    pool = start_pool(2)
+    with pytest.raises(ConfigError, match="oracle"):
+        compute_table(lcs=[2], workers=2, oracle="yes", pool=pool)
+    with pytest.raises(RuntimeError):
+        pool.submit(abs, 1)

@@ -77,23 +77,37 @@ def run(args) -> int:
     from rthm_mj.errors import computing
     from rthm_mj.exitcodes import code_for_status, worst
     from rthm_mj.loadcases import TABLE5, load_case
-    from rthm_mj.table import STRATEGIES, compute_table, format_table
-    from rthm_mj.virtual_test import check_duration_for_metrics, check_kaimal_duration
+    from rthm_mj.table_rows import STRATEGIES
+    from rthm_mj.task_graph import start_pool
 
     check_output_dir(args.out)
-    for lc in args.lc or sorted(TABLE5):  # what each run would refuse, before any runs
-        cfg = load_case(lc) if args.duration is None else load_case(lc, duration_full_s=args.duration)
-        check_duration_for_metrics(cfg)
-        check_kaimal_duration(cfg)
+    workers = default_workers(args.workers, len(args.lc or TABLE5), len(STRATEGIES))
+    # the spawned workers import the simulation (~2 s: rthm_mj.table and what it imports) while this process does
+    # (`rthm table --no-oracle` on 2 cores: 17.9 -> 16.8 s and 16.9 -> 16.2 s, medians of two interleaved series
+    # of 4; with the oracle no change beyond the noise); compute_table shuts them down, so does a refusal below
+    pool = start_pool(workers, ("rthm_mj.table",))
+    try:
+        from rthm_mj.table import compute_table, format_table
+        from rthm_mj.virtual_test import check_duration_for_metrics, check_kaimal_duration
+
+        for lc in args.lc or sorted(TABLE5):  # what each run would refuse, before any runs
+            cfg = load_case(lc) if args.duration is None else load_case(lc, duration_full_s=args.duration)
+            check_duration_for_metrics(cfg)
+            check_kaimal_duration(cfg)
+    except BaseException:
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+        raise
     with computing():
         rows = compute_table(
             args.duration,
             args.lc,
             args.out,
             progress=lambda msg: print(msg, file=sys.stderr),
-            workers=default_workers(args.workers, len(args.lc or TABLE5), len(STRATEGIES)),
+            workers=workers,
             write=write_load_case,
             oracle=not args.no_oracle,
+            pool=pool,
         )
     rc = worst(code_for_status(s["status"]) for by_comp in rows.values() for s in by_comp.values())
     if args.json:
