@@ -32,7 +32,7 @@ from rthm_mj.errors import ConfigError, RthmError
 from rthm_mj.tower import names
 from rthm_mj.tower.build import TowerModel
 from rthm_mj.tower.modal import linearise
-from rthm_mj.tower.planar import fore_aft_model
+from rthm_mj.tower.stepped import stepped_model
 
 RATE_SENSORS = ("derived", "ideal")
 #: which bending planes the rig simulates: "fore-aft" (the side-side hinges removed: every load of the test is
@@ -119,7 +119,7 @@ class PhysicalSubstructure:
             raise ConfigError(f"planes must be one of {', '.join(PLANES)}, got {planes!r}")
         self.planes = planes
         self.tower_model = tower_model
-        stepped = fore_aft_model(tower_model) if planes == "fore-aft" else tower_model
+        stepped = stepped_model(tower_model, fore_aft=planes == "fore-aft")
         self.model = m = stepped.model
         self.dt_physics = float(m.opt.timestep)
         dt_exchange = float(dt_exchange)

@@ -3,6 +3,7 @@ same state and sensor readings, bit for bit, as one ``mj_step`` per physics step
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
@@ -48,11 +49,12 @@ def test_fast_exchange_is_bit_identical_to_one_call_per_physics_step(attached, p
 
 def test_constraint_stage_is_kept_where_a_constraint_can_arise():
     tm = build_tower(TowerParams.design(), None)
-    m = tm.model
-    assert _unconstrained(m)
-    m.jnt_limited[0] = 1  # a joint limit: the constraint stage must run
-    try:
-        assert not _unconstrained(m)
-        assert not PhysicalSubstructure(tm, 0.01, planes="both").substep_disableflags & _NO_CONSTRAINT
-    finally:
-        m.jnt_limited[0] = 0
+    assert _unconstrained(tm.model)
+    spec = mujoco.MjSpec.from_string(tm.xml)
+    joint = spec.joints[0]
+    joint.limited, joint.range = mujoco.mjtLimited.mjLIMITED_TRUE, [-1.0, 1.0]  # a joint limit
+    xml = spec.to_xml()
+    limited = dataclasses.replace(tm, xml=xml, model=mujoco.MjModel.from_xml_string(xml))
+    assert not _unconstrained(limited.model)
+    for planes in ("both", "fore-aft"):  # the constraint stage must run
+        assert not PhysicalSubstructure(limited, 0.01, planes=planes).substep_disableflags & _NO_CONSTRAINT

@@ -1,6 +1,7 @@
-"""The rig stepped in its fore-aft plane only (``rthm_mj.tower.planar``): the side-side hinges of the full model
-stay exactly at rest under the test's loads, the reduced model carries the same fore-aft parameters, its readings
-follow the full model's to round-off, and a whole test gives the same metrics."""
+"""The rig stepped in its fore-aft plane only (``rthm_mj.tower.planar``, ``rthm_mj.tower.stepped``): the
+side-side hinges of the full model stay exactly at rest under the test's loads, the reduced model carries the same
+fore-aft parameters, its readings follow the full model's to round-off, and a whole test gives the same
+metrics."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from rthm_mj.physical import PhysicalSubstructure
 from rthm_mj.tower import names
 from rthm_mj.tower.build import build_tower
 from rthm_mj.tower.params import LoadingParams, TowerParams
-from rthm_mj.tower.planar import fore_aft_model
+from rthm_mj.tower.stepped import stepped_model
 
 
 def _tower(attached: bool):
@@ -60,8 +61,8 @@ def test_side_side_plane_stays_exactly_at_rest_and_the_fore_aft_plane_is_unchang
 
 def test_reduced_model_carries_the_same_fore_aft_parameters():
     tm = _tower(True)
-    red = fore_aft_model(tm)
-    assert fore_aft_model(tm).model is red.model  # compiled once
+    red = stepped_model(tm, fore_aft=True)
+    assert stepped_model(tm, fore_aft=True).model is red.model  # compiled once
     m1, m2 = tm.model, red.model
     np.testing.assert_array_equal(m1.body_mass, m2.body_mass)
     np.testing.assert_array_equal(m1.body_inertia, m2.body_inertia)

@@ -11,34 +11,18 @@ changes (a few 1e-12 relative in the tower-top displacement, the metrics within 
 physics step then costs ~40 % less (nv 21 -> 11 with the loading hardware, 20 -> 10 without).
 
 The modal analysis, the tuning and the stability model keep the full model (``TowerModel.model``); only the rig
-that is stepped (``rthm_mj.physical.PhysicalSubstructure``) takes this one.
+that is stepped (``rthm_mj.physical.PhysicalSubstructure``) takes this one, built by
+``rthm_mj.tower.stepped.stepped_model``.
 """
 
 from __future__ import annotations
 
-import dataclasses
-from collections import OrderedDict
-
 import mujoco
 
 from rthm_mj.tower import names
-from rthm_mj.tower.build import TowerModel
-
-_CACHE: OrderedDict[str, tuple[mujoco.MjModel, str]] = OrderedDict()
-_CACHE_SIZE = 8  # a run builds two towers (test rig, reference); a sweep worker a few more
 
 
-def fore_aft_model(tm: TowerModel) -> TowerModel:
-    """``tm`` without its side-side hinges (``xml`` and ``model`` both; tuning, tower and loading those of ``tm``).
-    Compiled once per model text and process."""
-    hit = _CACHE.get(tm.xml)
-    if hit is None:
-        spec = mujoco.MjSpec.from_string(tm.xml)
-        for i in range(tm.tower.segments):
-            spec.delete(spec.joint(names.ss_joint(i)))
-        xml = spec.to_xml()
-        hit = _CACHE[tm.xml] = (mujoco.MjModel.from_xml_string(xml), xml)
-        while len(_CACHE) > _CACHE_SIZE:
-            _CACHE.popitem(last=False)
-    _CACHE.move_to_end(tm.xml)
-    return dataclasses.replace(tm, model=hit[0], xml=hit[1])
+def drop_side_side(spec: mujoco.MjSpec, segments: int) -> None:
+    """Delete the side-side hinge of each of ``segments`` segments from ``spec`` (in place)."""
+    for i in range(segments):
+        spec.delete(spec.joint(names.ss_joint(i)))
