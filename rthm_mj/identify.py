@@ -85,13 +85,19 @@ def multisine(n: int, dt: float, f_lo: float, f_hi: float, rms: float, seed: int
     return x * (rms / np.sqrt(np.mean(x * x)))
 
 
-def _drive(phys, commands: np.ndarray) -> np.ndarray:
-    """Apply ``commands`` one per exchange; return the load-cell reading at the end of each exchange."""
+def drive_open_loop(rig, commands) -> np.ndarray:
+    """Apply ``commands`` one per exchange; return the load-cell reading at the end of each exchange. A rig with
+    its own open-loop ``drive`` (the MuJoCo rig: the same numbers, less Python an exchange) runs it; any other
+    (a lab link) is driven through ``set_command`` / ``advance`` / ``read``."""
+    drive = getattr(rig, "drive", None)
+    if callable(drive):
+        return drive(commands)
+    commands = np.asarray(commands, dtype=float)
     measured = np.empty(commands.size)
     for i, c in enumerate(commands):
-        phys.set_command(float(c))
-        phys.advance()
-        measured[i] = phys.read().load_cell_N
+        rig.set_command(float(c))
+        rig.advance()
+        measured[i] = rig.read().load_cell_N
     return measured
 
 
@@ -122,7 +128,7 @@ def identify_loading_system(
     n_sine = int(round(sine_s / dt))
     t = np.arange(n_sine) * dt
     cmd_sine = offset_N + amplitude_N * np.sin(2 * np.pi * freq_hz * t)
-    meas_sine = _drive(phys, cmd_sine)
+    meas_sine = drive_open_loop(phys, cmd_sine)
     # cmd_sine[k] is issued at t_k, meas_sine[k] read at t_{k+1}: the cross-correlation delay of the two sequences
     # plus one exchange step is the loop delay on one clock. It is the actuator's continuous delay plus half an
     # exchange step of zero-order hold (the command is held over the exchange).
@@ -132,14 +138,14 @@ def identify_loading_system(
     phys.reset(preload_N=offset_N)
     n_exc = int(round(excitation_s / dt))
     exc = offset_N + multisine(n_exc, dt, band_hz[0], band_hz[1], amplitude_N / 2.0, seed)
-    meas = _drive(phys, exc)
+    meas = drive_open_loop(phys, exc)
     prbs_c = prbs_m = None
     if prbs_order is not None:  # 3. broadband record, from rest
         if not 0 < prbs_amplitude_N <= 5:
             raise ConfigError(f"prbs_amplitude_N must be in (0, 5] N, got {prbs_amplitude_N}")
         phys.reset(preload_N=offset_N)
         prbs_c = offset_N + prbs_amplitude_N * mls(prbs_order, seed=seed + 1)
-        prbs_m = _drive(phys, prbs_c)
+        prbs_m = drive_open_loop(phys, prbs_c)
     return Identification(
         delay_s=float(delay),
         sine_command=cmd_sine,

@@ -31,6 +31,7 @@ import numpy as np
 from rthm_mj.config import TestConfig
 from rthm_mj.diagnostics import error_split, force_tracking_tf, pure_delay_response, tracking_criteria
 from rthm_mj.hybrid import run_loop
+from rthm_mj.identify import drive_open_loop
 from rthm_mj.result import HybridTestResult
 from rthm_mj.virtual_test import (
     SCALE,
@@ -49,15 +50,6 @@ ORACLE_LEAD = 3  # look-ahead of the exact inverse (steps beyond f_{i+1})
 ORACLE_TAPS = 8192  # the exact inverse's length: its truncation error is below 1e-4 (it rings at the antiresonance)
 
 
-def _drive(phys, commands) -> np.ndarray:
-    out = np.empty(len(commands))
-    for i, c in enumerate(commands):
-        phys.set_command(float(c))
-        phys.advance()
-        out[i] = phys.read().load_cell_N
-    return out
-
-
 def true_pulse_response(cfg: TestConfig, f0: float, n: int = PULSE_SAMPLES) -> np.ndarray:
     """Noise-free pulse response of the test rig (command -> load cell, model scale, exchange clock, pairing of
     ``rthm_mj.identify``): a pulse of ``PULSE_N`` over one exchange from rest at the preload ``f0``."""
@@ -65,7 +57,7 @@ def true_pulse_response(cfg: TestConfig, f0: float, n: int = PULSE_SAMPLES) -> n
     phys.reset(preload_N=f0)
     c = np.full(n, f0)
     c[0] += PULSE_N
-    return (_drive(phys, c) - f0) / PULSE_N
+    return (drive_open_loop(phys, c) - f0) / PULSE_N
 
 
 def exact_inverse(h: np.ndarray, lead: int = ORACLE_LEAD, taps: int = ORACLE_TAPS) -> np.ndarray:

@@ -273,6 +273,61 @@ class PhysicalSubstructure:
         mujoco.mj_forward(m, d)
         self._sample()
 
+    def drive(self, commands) -> np.ndarray:
+        """Open loop: each of ``commands`` (motor force, model scale, N) held over one exchange, as
+        ``set_command`` then ``advance``; returns the load-cell reading (noise included) at the end of each
+        exchange. The rig ends exactly as after those calls (state, noise sequence, saturation count, the
+        derived-rate history and ``read()``); only the readings nobody asked for in between (displacement rates,
+        base moment) are not formed, which saves ~10 us of Python an exchange (an identification record of
+        5600 exchanges, the oracle's pulse response of 4096)."""
+        if not self.attached:
+            raise RthmError("drive needs the loading hardware: build the tower with LoadingParams")
+        c = np.asarray(commands, dtype=float)
+        if c.ndim != 1:
+            raise RthmError(f"commands must be a 1-D sequence of forces, got shape {c.shape}")
+        if not np.all(np.isfinite(c)):
+            k = int(np.flatnonzero(~np.isfinite(c))[0])
+            raise RthmError(f"motor command must be finite, got {c[k]} at exchange {k}")
+        out = np.empty(c.size)
+        if c.size == 0:
+            return out
+        m, d = self.model, self.data
+        ctrl, motor, clamp, n_sub = d.ctrl, self._motor, self._clamp, self.n_substeps
+        cell, disp = self._adr_cell, self._adr_disp
+        s = self._sensordata
+        f_noise, x_noise = self.force_noise_N, self.disp_noise_m
+        normal = self._rng.standard_normal
+        push = self._push if self.rate_sensors == "derived" else None
+        step, forward = mujoco.mj_step, mujoco.mj_forward
+        opt = m.opt
+        flags = opt.disableflags
+        last = c.size - 1
+        opt.disableflags = flags | self._skip
+        try:
+            for k in range(last):
+                ctrl[motor] = clamp(float(c[k]))
+                step(m, d, n_sub)
+                opt.disableflags = flags
+                forward(m, d)
+                opt.disableflags = flags | self._skip
+                f = s[cell]  # the light sample: ``_sample``'s draws in its order, no rates, no base moment
+                if f_noise > 0.0:
+                    f += f_noise * normal()
+                if push is not None or x_noise > 0.0:
+                    x = s[disp]
+                    if x_noise > 0.0:
+                        x += x_noise * normal()
+                    if push is not None:
+                        push(float(x))
+                out[k] = f
+        finally:
+            opt.disableflags = flags
+        self.set_command(float(c[last]))  # the last exchange in full: read() is its sample
+        self.advance()
+        out[last] = self._sensors.load_cell_N
+        self.load_cell_clean_N = float(s[cell])
+        return out
+
     def _sample(self) -> None:
         s = self._sensordata
         f = s[self._adr_cell] if self.attached else self._ideal_N
@@ -288,15 +343,20 @@ class PhysicalSubstructure:
             v, a = float(s[self._adr_vel]), float(s[self._adr_acc])
         self._sensors = Sensors(float(self.data.time), float(f), float(x), v, a, self.base_moment_Nm())
 
-    def _rates(self, x: float) -> tuple[float, float]:
-        """Velocity and acceleration from the newest displacement sample and the ones before it."""
+    def _push(self, x: float) -> None:
+        """The newest displacement sample into the differentiator's history."""
         w, h = RATE_WINDOW, self._xhist
         if self._xpos < 0:  # at rest: every earlier sample equals this one
             h.fill(x)
             self._xpos = 0
         self._xpos = (self._xpos + 1) % w
         h[self._xpos] = h[self._xpos + w] = x
-        win = h[self._xpos + 1 : self._xpos + 1 + w]  # oldest .. newest
+
+    def _rates(self, x: float) -> tuple[float, float]:
+        """Velocity and acceleration from the newest displacement sample and the ones before it."""
+        self._push(x)
+        w = RATE_WINDOW
+        win = self._xhist[self._xpos + 1 : self._xpos + 1 + w]  # oldest .. newest
         return float(self._dv.dot(win)), float(self._da.dot(win))  # BLAS ddot, as @ of two vectors
 
     def base_moment_Nm(self) -> float:
