@@ -26,6 +26,7 @@ straight line leaves at a lead of 2 steps (0.19 s full scale, 0.39 rad of the 0.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -140,6 +141,19 @@ def _check_leads(leads) -> list[int]:
     return out
 
 
+def _plan(leads, mode_hz, dt: float) -> tuple[list[int], float]:
+    """The checked leads and the angular frequency of the hub-velocity extrapolation (0 for the straight line)."""
+    ks = _check_leads(leads)
+    if mode_hz is not None and not (math.isfinite(mode_hz) and 0.0 < mode_hz < 0.5 / dt):
+        raise ValueError(f"mode_hz must be in (0, {0.5 / dt:.4g}) Hz (below the step's Nyquist), got {mode_hz}")
+    return ks, 0.0 if mode_hz is None else 2.0 * math.pi * float(mode_hz)
+
+
+#: the same plan at every exchange of a loop (its leads and mode are fixed): checked once (a list, not to be
+#: written to; a failed check is not cached and raises every time)
+_plan_cached = functools.lru_cache(maxsize=64)(_plan)
+
+
 def preview_thrust(
     sub,
     leads: Sequence[int],
@@ -153,7 +167,11 @@ def preview_thrust(
     its last sample, with the hub (tower top) moving as in the module docstring; ``sub`` is left exactly as it was.
 
     Needs one real step first (the held torque of the cheap form is the last step's)."""
-    ks = _check_leads(leads)
+    dt = sub.dt_s
+    try:
+        ks, w = _plan_cached(tuple(leads), mode_hz, dt)
+    except TypeError:  # not a sequence of hashable numbers: the plain check names what is wrong
+        ks, w = _plan(leads, mode_hz, dt)
     v0, a0 = float(hub_velocity_mps), float(hub_acceleration_mps2)
     if not (math.isfinite(v0) and math.isfinite(a0)):
         raise ValueError(
@@ -162,10 +180,6 @@ def preview_thrust(
     torque = sub.last_torque_Nm
     if not exact and not math.isfinite(torque):
         raise ValueError("preview needs one real step first (the cheap form holds the last step's torque)")
-    dt = sub.dt_s
-    if mode_hz is not None and not (math.isfinite(mode_hz) and 0.0 < mode_hz < 0.5 / dt):
-        raise ValueError(f"mode_hz must be in (0, {0.5 / dt:.4g}) Hz (below the step's Nyquist), got {mode_hz}")
-    w = 0.0 if mode_hz is None else 2.0 * math.pi * float(mode_hz)
 
     def hub_v(k: int) -> float:
         t = k * dt

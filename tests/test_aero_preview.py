@@ -209,8 +209,14 @@ def test_bad_preview_arguments_are_refused(turbine, field):
     with pytest.raises(ValueError, match="one real step first"):
         a.preview([2], 0.0)
     a.step(0.0)
-    for leads in ([], [0], [2, 1], [1.5], [101], "x"):
-        with pytest.raises(ValueError, match="leads"):
-            a.preview(leads, 0.0)
+    for _ in range(2):  # the checked plan is cached by its leads and mode: a refused one is refused every time
+        for leads in ([], [0], [2, 1], [1.5], [101], "x", [[1]], 3):
+            with pytest.raises(ValueError, match="leads"):
+                a.preview(leads, 0.0)
+        for mode in (0.0, -1.0, math.nan, 0.5 / a.dt_s):
+            with pytest.raises(ValueError, match="mode_hz"):
+                a.preview([1], 0.0, mode_hz=mode)
     with pytest.raises(ValueError, match="finite"):
         a.preview([1], math.nan)
+    # the same leads as a list, a tuple or floats: the same plan
+    assert a.preview([1, 2], 0.1, mode_hz=0.3).tolist() == a.preview((1.0, 2.0), 0.1, mode_hz=0.3).tolist()
