@@ -32,6 +32,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rthm_mj.aero.arrays import immutable
+
 # the objects of a substructure whose attributes hold its state (the wind and the turbine data are read-only)
 _PARTS = ("drivetrain", "controller", "rotor")
 
@@ -39,13 +41,8 @@ _PARTS = ("drivetrain", "controller", "rotor")
 _SCALARS = (int, float, bool, complex, str, np.generic, type(None))
 
 
-def _fixed(a: np.ndarray) -> bool:
-    """An array that cannot change in place: read-only, and so is the array it views (a constant of its class,
-    marked so where it is made). A snapshot keeps such an array by reference; it may still be replaced."""
-    if a.flags.writeable:
-        return False
-    base = a.base
-    return base is None or (isinstance(base, np.ndarray) and not base.flags.writeable)
+#: a snapshot keeps an array that cannot change in place by reference (it may still be replaced)
+_fixed = immutable
 
 
 #: what an attribute of each type is to a snapshot: 0 structure, 1 a value, 2 an array (``isinstance`` depends on

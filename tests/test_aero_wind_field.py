@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rthm_mj.aero.wind import SteadyWind, StepWind, WindField, steady_wind, step_wind
+from rthm_mj.aero.wind import SteadyWind, StepWind, WindField, kaimal_field, steady_wind, step_wind
 
 
 def _linear_field(periodic=True, nt=6):
@@ -126,3 +126,18 @@ def test_step_wind():
         StepWind(8.0, float("nan"), 1.0)
     with pytest.raises(ValueError, match="t_step_s"):
         StepWind(8.0, 9.0, float("inf"))
+
+
+def test_field_copies_what_may_change_and_keeps_what_cannot():
+    """A writeable array is copied (writing to it later leaves the field as it was); an array read-only with its
+    base (a generator's own, handed over: ``kaimal_field``) is kept, not copied (30 MB for a 380 s field)."""
+    y, z = np.array([-10.0, 0.0, 10.0]), np.array([80.0, 90.0, 100.0])
+    u = np.full((4, 3, 3), 10.0)
+    frozen = np.zeros((4, 3, 3))
+    frozen.flags.writeable = False
+    f = WindField(u, frozen, frozen[...], y, z, 0.1, 90.0, 10.0)
+    u[...] = 99.0
+    assert np.all(f.u == 10.0) and not f.u.flags.writeable
+    assert f.v is frozen and np.shares_memory(f.w, frozen)
+    k = kaimal_field(8.0, 10.0, 20.0, 0.05, seed=1)
+    assert not k.u.flags.writeable and not k.u.base.flags.writeable

@@ -28,6 +28,8 @@ import math
 
 import numpy as np
 
+from rthm_mj.aero.arrays import immutable
+
 from ._checks import finite_in
 from .gather import gather_into, gather_x3_into, gather_x_into
 
@@ -57,7 +59,9 @@ class WindField:
 
     Parameters
     ----------
-    u, v, w : arrays (nt, ny, nz), m/s — longitudinal (along x, total: mean + turbulence), lateral, vertical.
+    u, v, w : arrays (nt, ny, nz), m/s — longitudinal (along x, total: mean + turbulence), lateral, vertical;
+        copied, except an array that is read-only with the array it views (``rthm_mj.aero.arrays.immutable``: the
+        generator's own, handed over), which is kept.
     y_m : (ny,) lateral grid coordinates, m, increasing (positive to the left looking downwind).
     z_m : (nz,) heights of the grid rows, m above ground/still water, increasing.
     dt_s : time step of the record, s.
@@ -103,7 +107,7 @@ class WindField:
                 raise ValueError(f"{name} contains non-finite values (NaN or inf)")
             if comps and a.shape != comps[0].shape:
                 raise ValueError(f"{name} has shape {a.shape}, but u has {comps[0].shape}")
-            if a is arr:
+            if a is arr and not immutable(a):
                 a = a.copy()
             a.flags.writeable = False
             comps.append(a)

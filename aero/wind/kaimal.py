@@ -183,10 +183,17 @@ def kaimal_field(
             factor = sigmas[k] / std_hub
             series *= factor
         scale_factors.append(factor)
+        # back to the grid order: ``order`` is the hub, then every other point in turn, so grid[:, order] = series
+        # is three block copies (a fancy-indexed scatter of the whole record costs ~3x more)
         grid = np.empty_like(series)
-        grid[:, order] = series
+        grid[:, :hub] = series[:, 1 : hub + 1]
+        grid[:, hub] = series[:, 0]
+        grid[:, hub + 1 :] = series[:, hub + 1 :]
         comps.append(grid.reshape(nt, ny, nz))
     comps[0] += mean * (z / zhub) ** alpha  # power-law mean profile on u (same at every y)
+    for c in comps:  # handed to the WindField as they are (an array read-only with its base is not copied)
+        c.base.flags.writeable = False
+        c.flags.writeable = False
 
     meta = {
         "generator": "rthm_mj.aero.wind.kaimal_field (IEC 61400-1 Ed.3 Kaimal, Veers method)",
