@@ -30,7 +30,7 @@ from typing import Protocol
 import numpy as np
 
 from rthm_mj.energy import EnergyMeter
-from rthm_mj.result import CHANNELS, RunRecord
+from rthm_mj.result import RunRecord
 from rthm_mj.scaling import FroudeScale
 
 
@@ -251,8 +251,13 @@ class _Recorder:
     """Preallocated columnar record; rows are written in place (no per-step allocation)."""
 
     def __init__(self, n: int, extra: tuple[str, ...] = ()):
-        self.names = tuple(CHANNELS) + tuple(extra)
-        self.data = {k: np.full(n, np.nan) for k in self.names}
+        self.names = _ROW + tuple(extra)
+        # the channels of every exchange's row (``_ROW``, which is rthm_mj.result.CHANNELS) are the columns of one
+        # table in column order, so that a row is one assignment (~1 us, against ~4 us for 24 column writes) and a
+        # column is still one contiguous array
+        self.rows = np.full((n, len(_ROW)), np.nan, order="F")
+        self.data = {k: self.rows[:, j] for j, k in enumerate(_ROW)}
+        self.data.update((k, np.full(n, np.nan)) for k in extra)
         self.n = 0
 
         self.arrays: dict[str, np.ndarray] = {}
@@ -428,9 +433,9 @@ def _loop(st: _LoopState) -> str:
     if mode_hz is not None:
         mode_hz = mode_hz / scale.factor("time")  # full-scale frequency of the rotor's clock
     d = rec.data
-    # the record's columns, looked up once: every channel by name (rthm_mj.result.CHANNELS says what each holds
-    # and at which scale)
-    cols = tuple(d[k] for k in _ROW)
+    # the record's table: one row per exchange, its columns the channels of ``_ROW`` (rthm_mj.result.CHANNELS,
+    # in order, says what each holds and at which scale)
+    rows = rec.rows
     clean_col = d["FMeasClean_[N]"] if st.clean else None
     energy = EnergyMeter()
     to_full_m = scale.factor("moment")
@@ -503,8 +508,7 @@ def _loop(st: _LoopState) -> str:
             energy.error_J,
             wall,
         )
-        for col, value in zip(cols, row, strict=True):
-            col[i] = value
+        rows[i] = row
         if clean_col is not None:
             clean_col[i] = phys.load_cell_clean_N
         aero_wall[i] = t_aero - t0

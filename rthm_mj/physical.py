@@ -169,6 +169,7 @@ class PhysicalSubstructure:
         self._sensordata = d.sensordata
         self._cfrc_seg0 = d.cfrc_int[self._seg0]
         self._com_seg0 = d.subtree_com[m.body_rootid[self._seg0]]
+        self._xpos_bodies = d.xpos[1:]
         self.body_names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, i) for i in range(1, m.nbody))
         self._K = None  # joint-space stiffness, for the static preload (computed on first use)
         self.n_saturated = 0
@@ -386,7 +387,7 @@ class PhysicalSubstructure:
     def body_positions(self, out: np.ndarray | None = None) -> np.ndarray:
         """World positions (m, model scale) of the bodies named in ``body_names``, shape (n_bodies, 3); written
         into ``out`` when given (no allocation)."""
-        xpos = self.data.xpos[1:]
+        xpos = self._xpos_bodies
         if out is None:
             return xpos.copy()
         out[...] = xpos

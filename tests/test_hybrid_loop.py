@@ -5,7 +5,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rthm_mj import hybrid
 from rthm_mj.hybrid import SafetyLimits, run_loop
+from rthm_mj.result import CHANNELS
 from rthm_mj.scaling import FROUDE_90
 
 
@@ -191,3 +193,13 @@ def test_tracking_interlock_stops_a_runaway_compensator():
     )
     # the load cell shows the command at once (lag 0): 5 consecutive exchanges of 0.01 s beyond 0.5 N
     assert rec.n == 5 and "tracking error" in rec.status
+
+
+def test_the_loops_row_is_every_channel_in_order():
+    """The loop writes each exchange as one row of a table whose columns are ``_ROW``; the record's channels are
+    those columns, named and ordered as ``rthm_mj.result.CHANNELS`` says."""
+    assert hybrid._ROW == tuple(CHANNELS)
+    rec = hybrid._Recorder(5, ("Comp.x",))
+    rec.rows[2] = np.arange(len(CHANNELS))
+    assert [float(rec.data[k][2]) for k in CHANNELS] == list(range(len(CHANNELS)))
+    assert all(rec.data[k].flags.c_contiguous for k in rec.names) and np.isnan(rec.data["Comp.x"]).all()
