@@ -14,7 +14,8 @@ by up to 1.1 pp: ``bench_physics_step.py``) and of the BEM at its tolerance:
 
 Their sum is a lower bound on the run (everything else — the compensator, the recording, the metrics, the
 reference's linear tower, the Python around each call — only adds), and physics + 2 solves (test rotor +
-look-ahead) a lower bound on one exchange of the default's test loop. One core (pinned), medians.
+look-ahead) a lower bound on one exchange of the default's test loop. One core (pinned), medians. Last, what the
+two halves of an exchange cost each other when they alternate on one core (``interleaving_us``).
 
     python benchmarks/bench_floor.py [--cpu 0] [--repeats 5] [--json]
 """
@@ -85,6 +86,42 @@ def bem_solve_s(cfg, wind, repeats: int) -> float:
     return statistics.median(times)
 
 
+def interleaving_us(cfg, wind, n: int = 3000) -> dict:
+    """What sharing the core costs: the rig's exchange (``advance``, through Python) and the rotor's step
+    (``AeroSubstructure.step``), each in a loop of its own and then alternating as the hybrid loop runs them
+    (medians, us). The difference is what each loses to the other's use of the caches and branch predictors,
+    with no other Python between them."""
+    from rthm_mj.virtual_test import make_physical, make_rotor, make_tower
+
+    phys = make_physical(cfg, make_tower(cfg, cfg.tower, with_loading=True), noisy=True)
+    phys.reset(preload_N=1.0)
+    sub = make_rotor(cfg, wind)
+
+    def run(rig: bool, rotor: bool) -> tuple[float, float]:
+        tp, ta = [], []
+        for k in range(n):
+            if rotor:
+                t0 = time.perf_counter()
+                sub.step(0.01 * math.sin(0.1 * k))
+                ta.append(time.perf_counter() - t0)
+            if rig:
+                phys.set_command(1.0 + 0.1 * math.sin(0.05 * k))
+                t0 = time.perf_counter()
+                phys.advance()
+                tp.append(time.perf_counter() - t0)
+        return (statistics.median(tp) * 1e6 if tp else math.nan), (statistics.median(ta) * 1e6 if ta else math.nan)
+
+    alone_p, _ = run(True, False)
+    _, alone_a = run(False, True)
+    both_p, both_a = run(True, True)
+    return {
+        "rig_alone_us": alone_p,
+        "rotor_alone_us": alone_a,
+        "rig_interleaved_us": both_p,
+        "rotor_interleaved_us": both_a,
+    }
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cpu", type=int, default=0)
@@ -108,6 +145,7 @@ def main(argv=None) -> int:
     phys = physics_exchange_s(cfg, args.repeats)
     bem = bem_solve_s(cfg, wind, args.repeats)
     wind_s = statistics.median(winds)
+    shared = interleaving_us(cfg, wind)
     out = {
         "physics_exchange_us": phys * 1e6,
         "bem_solve_us": bem * 1e6,
@@ -117,6 +155,7 @@ def main(argv=None) -> int:
         "rotor_solves": 3 * n_test,
         "lc2_floor_s": phys * (n_test + n_ident) + bem * 3 * n_test + wind_s,
         "exchange_floor_ms": (phys + 2 * bem) * 1e3,
+        **shared,
     }
     model_s = n_test * cfg.dt_exchange_s
     out["real_time_factor_ceiling"] = model_s / (n_test * (phys + 2 * bem))
@@ -136,6 +175,11 @@ def main(argv=None) -> int:
     print(
         f"one exchange of the default's test loop >= {out['exchange_floor_ms']:.3f} ms (physics + 2 solves): "
         f"real-time factor <= {out['real_time_factor_ceiling']:.0f} (target 50)"
+    )
+    print(
+        f"sharing the core: the rig's exchange {shared['rig_alone_us']:.1f} us alone, "
+        f"{shared['rig_interleaved_us']:.1f} us alternating with the rotor's step; the rotor's step "
+        f"{shared['rotor_alone_us']:.1f} us alone, {shared['rotor_interleaved_us']:.1f} us alternating"
     )
     return 0
 
