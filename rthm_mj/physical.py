@@ -326,7 +326,6 @@ class PhysicalSubstructure:
         self.set_command(float(c[last]))  # the last exchange in full: read() is its sample
         self.advance()
         out[last] = self._sensors.load_cell_N
-        self.load_cell_clean_N = float(s[cell])
         return out
 
     def _sample(self) -> None:

@@ -192,7 +192,8 @@ def kaimal_field(
         comps.append(grid.reshape(nt, ny, nz))
     comps[0] += mean * (z / zhub) ** alpha  # power-law mean profile on u (same at every y)
     for c in comps:  # handed to the WindField as they are (an array read-only with its base is not copied)
-        c.base.flags.writeable = False
+        if isinstance(c.base, np.ndarray):
+            c.base.flags.writeable = False
         c.flags.writeable = False
 
     meta = {
