@@ -263,6 +263,11 @@ class PhysicalSubstructure:
         tests/test_physical_speed.py); this and the single call save ~15 % of the physics time. A model in which
         no constraint can arise (the tower: no contact, limit, friction loss or equality) skips the constraint
         stage too (mjDSBL_CONSTRAINT; bit-identical, ~7 % of a step)."""
+        self._physics()
+        self._sample()
+
+    def _physics(self) -> None:
+        """The exchange's physics steps and forward pass (``advance`` without its sample)."""
         m, d = self.model, self.data
         opt = m.opt
         flags = opt.disableflags
@@ -272,7 +277,6 @@ class PhysicalSubstructure:
         finally:
             opt.disableflags = flags
         mujoco.mj_forward(m, d)
-        self._sample()
 
     def drive(self, commands) -> np.ndarray:
         """Open loop: each of ``commands`` (motor force, model scale, N) held over one exchange, as
@@ -292,54 +296,39 @@ class PhysicalSubstructure:
         out = np.empty(c.size)
         if c.size == 0:
             return out
-        m, d = self.model, self.data
-        ctrl, motor, clamp, n_sub = d.ctrl, self._motor, self._clamp, self.n_substeps
-        cell, disp = self._adr_cell, self._adr_disp
-        s = self._sensordata
-        f_noise, x_noise = self.force_noise_N, self.disp_noise_m
-        normal = self._rng.standard_normal
-        push = self._push if self.rate_sensors == "derived" else None
-        step, forward = mujoco.mj_step, mujoco.mj_forward
-        opt = m.opt
-        flags = opt.disableflags
+        derived = self.rate_sensors == "derived"
         last = c.size - 1
-        opt.disableflags = flags | self._skip
-        try:
-            for k in range(last):
-                ctrl[motor] = clamp(float(c[k]))
-                step(m, d, n_sub)
-                opt.disableflags = flags
-                forward(m, d)
-                opt.disableflags = flags | self._skip
-                f = s[cell]  # the light sample: ``_sample``'s draws in its order, no rates, no base moment
-                if f_noise > 0.0:
-                    f += f_noise * normal()
-                if push is not None or x_noise > 0.0:
-                    x = s[disp]
-                    if x_noise > 0.0:
-                        x += x_noise * normal()
-                    if push is not None:
-                        push(float(x))
-                out[k] = f
-        finally:
-            opt.disableflags = flags
+        for k in range(last):
+            self.set_command(float(c[k]))
+            self._physics()
+            f, x = self._draw()  # ``_sample``'s draws, without the rates and the base moment
+            if derived:
+                self._push(float(x))
+            out[k] = f
         self.set_command(float(c[last]))  # the last exchange in full: read() is its sample
         self.advance()
         out[last] = self._sensors.load_cell_N
         return out
 
-    def _sample(self) -> None:
+    def _draw(self):
+        """The load cell and the displacement at the end of the exchange with their noise (drawn in this order);
+        sets ``load_cell_clean_N``."""
         s = self._sensordata
         f = s[self._adr_cell] if self.attached else self._ideal_N
-        x = s[self._adr_disp]
+        self.load_cell_clean_N = float(f)
         if self.force_noise_N > 0.0 and self.attached:
             f += self.force_noise_N * self._rng.standard_normal()
-        self.load_cell_clean_N = float(s[self._adr_cell] if self.attached else self._ideal_N)
+        x = s[self._adr_disp]
         if self.disp_noise_m > 0.0:
             x += self.disp_noise_m * self._rng.standard_normal()
+        return f, x
+
+    def _sample(self) -> None:
+        f, x = self._draw()
         if self.rate_sensors == "derived":
             v, a = self._rates(float(x))
         else:
+            s = self._sensordata
             v, a = float(s[self._adr_vel]), float(s[self._adr_acc])
         self._sensors = Sensors(float(self.data.time), float(f), float(x), v, a, self.base_moment_Nm())
 
