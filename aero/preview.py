@@ -41,10 +41,6 @@ _PARTS = ("drivetrain", "controller", "rotor")
 _SCALARS = (int, float, bool, complex, str, np.generic, type(None))
 
 
-#: a snapshot keeps an array that cannot change in place by reference (it may still be replaced)
-_fixed = immutable
-
-
 #: what an attribute of each type is to a snapshot: 0 structure, 1 a value, 2 an array (``isinstance`` depends on
 #: the type alone, so it is looked up once per type: a snapshot runs at every look-ahead)
 _KIND: dict[type, int] = {}
@@ -69,7 +65,7 @@ def _copy_state(obj) -> dict:
         if kind == 1:
             out[k] = v
         elif kind == 2:
-            out[k] = v if _fixed(v) else v.copy()
+            out[k] = v if immutable(v) else v.copy()  # kept by reference where it cannot change in place
     return out
 
 
@@ -120,7 +116,9 @@ class RotorSnapshot:
         for name, obj in self._objects(sub).items():
             state = self._states[name]
             if keep:
-                state = {k: (v.copy() if isinstance(v, np.ndarray) and not _fixed(v) else v) for k, v in state.items()}
+                state = {
+                    k: (v.copy() if isinstance(v, np.ndarray) and not immutable(v) else v) for k, v in state.items()
+                }
             vars(obj).update(state)
         if not keep:
             self._states = None

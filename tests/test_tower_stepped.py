@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from rthm_mj.physical import PhysicalSubstructure
+from rthm_mj.tower import names
 from rthm_mj.tower.build import build_tower
 from rthm_mj.tower.params import LoadingParams, TowerParams
 from rthm_mj.tower.planar import drop_side_side
@@ -36,7 +37,7 @@ def test_stepped_model_moves_bit_for_bit_as_the_model_with_its_drawing(attached,
     for name in ("body_mass", "body_inertia", "body_ipos", "body_iquat", "dof_damping", "jnt_stiffness"):
         np.testing.assert_array_equal(getattr(m1, name), getattr(m0, name), err_msg=name)
     d1, d0 = mujoco.MjData(m1), mujoco.MjData(m0)
-    block = m1.body("top_block").id
+    block = m1.body(names.TOP_BLOCK_BODY).id
     for k in range(3000):  # 1.5 s of a broadband load
         f = 1.0 + 0.5 * math.sin(0.07 * k) + 0.3 * math.sin(1.3 * k)
         for m, d in ((m1, d1), (m0, d0)):
