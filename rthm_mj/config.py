@@ -18,6 +18,7 @@ from rthm_mj.compensation.registry import NAMES as COMPENSATORS
 from rthm_mj.compensation.registry import check_params as check_compensator_params
 from rthm_mj.errors import ConfigError
 from rthm_mj.hybrid import SafetyLimits
+from rthm_mj.tower.params import LoadingParams
 from rthm_mj.validate import Range
 
 TOWER_VARIANTS = ("design", "as-built")
@@ -49,6 +50,7 @@ RANGES = {
     "error_window_s": Range(0.01, 60.0),
     "oscillation_limit_N": Range(0.0, 1000.0, lo_open=True),
     "dt_exchange_s": Range(0.0005, 0.1),
+    "dt_physics_s": Range(1e-5, 0.01),
     "identification_s": Range(1.0, 600.0),
     "metrics_skip_full_s": Range(0.0, 3600.0),
     "prbs_amplitude_N": Range(0.0, 5.0, lo_open=True),
@@ -61,6 +63,7 @@ OPTIONAL = (
     "rod_mass_kg",
     "tower_f1_hz",
     "energy_limit_J",
+    "dt_physics_s",
 )
 
 
@@ -126,6 +129,10 @@ class TestConfig:
     reference_solver: str = "linear"
     segments: int = 10
     dt_exchange_s: float = 0.01
+    # MuJoCo's time step of the test rig and the reference tower (model-scale s; None = the tower model's 0.5 ms): a
+    # whole divisor of dt_exchange_s and of the transport delay. For time-step convergence checks: the metrics carry
+    # a first-order discretisation error (benchmarks/bench_dt_convergence.py measures it)
+    dt_physics_s: float | None = None
     # identification before the test (starts the adaptive compensator, eqs. 9-11), model-scale seconds
     identification_s: float = 10.0
     # broadband identification record (a PRBS of 2^order - 1 exchanges, +-amplitude) for compensators that fit a
@@ -183,6 +190,19 @@ class TestConfig:
         if isinstance(self.prbs_order, bool) or not isinstance(self.prbs_order, int) or not 7 <= self.prbs_order <= 13:
             raise ConfigError(f"prbs_order must be an integer in [7, 13], got {self.prbs_order!r}")
         object.__setattr__(self, "segments", int(self.segments))
+        if self.dt_physics_s is not None:
+            self._check_physics_step()
+
+    def _check_physics_step(self) -> None:
+        """dt_physics_s divides the exchange and the transport delay (the loading system's own check)."""
+        h = float(self.dt_physics_s)
+        n = self.dt_exchange_s / h
+        if abs(n - round(n)) > 1e-9 * max(n, 1.0):  # the rig's own rule (rthm_mj.physical)
+            raise ConfigError(
+                f"dt_physics_s ({h} s) must divide dt_exchange_s ({self.dt_exchange_s} s) a whole number of times"
+            )
+        delay = {} if self.transport_delay_s is None else {"transport_delay_s": self.transport_delay_s}
+        LoadingParams(**delay).delay_steps(h)
 
     def replace(self, **changes) -> TestConfig:
         """A copy with some fields changed (validated again)."""

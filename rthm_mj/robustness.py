@@ -182,7 +182,8 @@ class RobustnessSpec:
 
     @property
     def base_dt_physics_s(self) -> float:
-        return TowerParams().dt_physics_s
+        h = self.base.dt_physics_s
+        return TowerParams().dt_physics_s if h is None else h
 
     def runs(self) -> list[_SampleRun]:
         return [

@@ -173,7 +173,8 @@ def make_rotor(cfg: TestConfig, wind):
 
 def make_tower(cfg: TestConfig, variant: str, with_loading: bool):
     preset = TowerParams.design if variant == "design" else TowerParams.as_built
-    tower = preset(segments=cfg.segments)
+    step = {} if cfg.dt_physics_s is None else {"dt_physics_s": cfg.dt_physics_s}
+    tower = preset(segments=cfg.segments, **step)
     if with_loading and cfg.tower_f1_hz is not None:  # the test's physical tower, as built to another frequency
         tower = tower.replace(target_f1_hz=cfg.tower_f1_hz)
     loading = None

@@ -14,19 +14,10 @@ def register(sub) -> None:
         description="Run a virtual RTHM test of a load case (paper Table 5) against its reference simulation "
         "and print the metrics J1, J2, J3 (percent) of rotor thrust and tower-top displacement.",
     )
-    src = p.add_mutually_exclusive_group()
-    src.add_argument("--lc", type=int_in("--lc", 1, 5), default=None, help="built-in load case 1-5 (default 2)")
-    src.add_argument("--config", metavar="FILE.toml", help="load case from a TOML file")
+    add_test_source(p)
     p.add_argument(
         "--compensator", choices=COMPENSATORS, default=None, help="delay compensator (default preview-inverse)"
     )
-    p.add_argument(
-        "--duration",
-        type=in_range_arg("--duration", RANGES["duration_full_s"]),
-        default=None,
-        help="full-scale seconds (default 380)",
-    )
-    p.add_argument("--seed", type=int_in("--seed", 0), default=None, help="wind and noise seed")
     p.add_argument("--out", metavar="DIR", help="write time series, metrics.json and figures here")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument(
@@ -40,13 +31,28 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def build_config(args):
+def add_test_source(p) -> None:
+    """--lc or --config, then --duration and --seed: the test that ``build_config`` reads."""
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--lc", type=int_in("--lc", 1, 5), default=None, help="built-in load case 1-5 (default 2)")
+    src.add_argument("--config", metavar="FILE.toml", help="load case from a TOML file")
+    p.add_argument(
+        "--duration",
+        type=in_range_arg("--duration", RANGES["duration_full_s"]),
+        default=None,
+        help="full-scale seconds (default 380)",
+    )
+    p.add_argument("--seed", type=int_in("--seed", 0), default=None, help="wind and noise seed")
+
+
+def build_config(args, compensator: bool = True):
+    """The test of ``add_test_source``'s flags (and ``args.compensator`` unless ``compensator`` is false)."""
     from rthm_mj.config_load import load_config
     from rthm_mj.loadcases import DEFAULT_LC, load_case
 
     cfg = load_config(args.config) if args.config else load_case(args.lc or DEFAULT_LC)
     changes = {}
-    if args.compensator is not None:
+    if compensator and args.compensator is not None:
         changes["compensator"] = args.compensator
     if args.duration is not None:
         changes["duration_full_s"] = args.duration

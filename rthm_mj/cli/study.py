@@ -7,6 +7,7 @@ import argparse
 
 from rthm_mj.cli._common import in_range_arg, int_in, print_json
 from rthm_mj.cli.study_interlock import register_interlock
+from rthm_mj.cli.study_step import register_step
 
 
 def _register_compensators(sub) -> None:
@@ -135,7 +136,7 @@ def _streamer(sink, chunk: int = 2000):
     return on_algorithm
 
 
-STUDIES = {"compensators": _register_compensators, "interlock": register_interlock}
+STUDIES = {"compensators": _register_compensators, "interlock": register_interlock, "step": register_step}
 
 
 def register(subparsers) -> None:
