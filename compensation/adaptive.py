@@ -31,6 +31,7 @@ import numpy as np
 
 from rthm_mj.compensation import rls_jit
 from rthm_mj.compensation.base import Compensator, check_bool, check_int, check_positive, check_range
+from rthm_mj.compensation.dsp import lfilter
 from rthm_mj.compensation.instrumental import InstrumentalVariables, instrumental_start
 from rthm_mj.compensation.polynomial import lagrange_extrapolation_coefficients, noise_gain
 from rthm_mj.compensation.prefilter import LowPass
@@ -278,9 +279,7 @@ class AdaptiveCompensator(Compensator):
         self._fir = np.empty(W)
         self._fallback = np.zeros(W)
         self._fallback[: r + 1] = lagrange_extrapolation_coefficients(r, self.eta)  # Sec. 2.1 over the full eta
-        from scipy.signal import lfilter  # imported here, not on the first logged step of a real-time loop
-
-        self._lfilter = lfilter
+        lfilter([1.0], [1.0, -0.5], np.zeros(2))  # the compiled filter loaded now, not at a logged step in the loop
         self._theta0, self._P0, self._start_info = self._start(identification)
         if self.estimator == "iv":
             # the IV moments start from the identification record's (A0, b0); without one from the loose start
@@ -714,10 +713,10 @@ class AdaptiveCompensator(Compensator):
             if self.past_output == "model":
                 # (A4): targets F = E[d] . f, command = M(q^-1) F through 1/C(q^-1) (after NPZ-ignore)
                 cpoly, mpoly, _ = self._law_polynomials(th)
-                h = self._lfilter(np.convolve(mpoly, self._E[self.lead]), cpoly, x)
+                h = lfilter(np.convolve(mpoly, self._E[self.lead]), cpoly, x)
             else:
                 fir = th[p : p + nf] @ self._E[self._future_idx]
-                h = self._lfilter(fir, np.concatenate(([1.0], -th[:p])), x)
+                h = lfilter(fir, np.concatenate(([1.0], -th[:p])), x)
             ng = noise_gain(h)
         ng = ng if math.isfinite(ng) and ng < NOISE_GAIN_CEILING else NOISE_GAIN_CEILING
         self._ng, self._ng_at = ng, self._n_calls

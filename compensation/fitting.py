@@ -29,7 +29,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import optimize, signal
+from scipy import optimize
+
+from rthm_mj.compensation.dsp import coherence, correlate_full, csd, welch
 
 MIN_SAMPLES = 200
 MIN_PERIOD_TOL = 0.01  # relative deviation of a sampling interval from the median that counts as a gap/jitter
@@ -93,6 +95,8 @@ def _lag_filter_coeffs(lag, h: float, hold: str):
         B = np.array([[0.0], [wn * wn]])
     C = np.zeros((1, A.shape[0]))
     C[0, 0] = 1.0
+    from scipy import signal  # here, not at import: the run path does not need scipy.signal (compensation.dsp)
+
     num, den = signal.ss2tf(*signal.cont2discrete((A, B, C, np.zeros((1, 1))), h, method=hold)[:4])
     return np.atleast_1d(num[0]), den
 
@@ -114,6 +118,8 @@ def model_response(t, command, tau: float, lag, *, hold: str = "zoh", command_of
     else:
         u = np.interp(tf, tc, command)
     b, a = _lag_filter_coeffs(lag, h, hold)
+    from scipy import signal
+
     zi = signal.lfilter_zi(b, a) * u[0]  # at rest under the first command
     y, _ = signal.lfilter(b, a, u, zi=zi)
     # delay: y evaluated at t - tau (linear interpolation on the fine grid; before the record: at rest)
@@ -183,7 +189,7 @@ class ActuatorFit:
 def _xcorr_delay(m, c, dt, max_lag):
     a = m - m.mean()
     b = c - c.mean()
-    cc = signal.correlate(a, b, mode="full", method="fft")
+    cc = correlate_full(a, b)
     lags = np.arange(-(a.size - 1), a.size)
     sel = (lags >= 0) & (lags <= max_lag)
     return float(lags[sel][int(np.argmax(cc[sel]))]) * dt
@@ -257,9 +263,9 @@ def fit_actuator(
     nrmse = float(np.sqrt(np.sum(r * r) / den) * 100.0) if den > 0 else math.inf
     # frequency-domain view: H1 and coherence (Welch), and the fitted model with its hold
     nper = int(min(n - skip, max(256, 2 ** int(math.log2(max((n - skip) // 8, 256))))))
-    f, pcc = signal.welch(c[sel], fs=1 / dt, nperseg=nper)
-    _, pcm = signal.csd(c[sel], m[sel], fs=1 / dt, nperseg=nper)
-    _, coh = signal.coherence(c[sel], m[sel], fs=1 / dt, nperseg=nper)
+    f, pcc = welch(c[sel], 1 / dt, nper)
+    _, pcm = csd(c[sel], m[sel], 1 / dt, nper)
+    _, coh = coherence(c[sel], m[sel], 1 / dt, nper)
     keep = (f > 0) & (pcc > 1e-12 * pcc.max())
     f, h1, coh = f[keep], pcm[keep] / pcc[keep], coh[keep]
     s = 2j * math.pi * f

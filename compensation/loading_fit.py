@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rthm_mj.compensation.dsp import lfilter
+
 # feedback taps (exponents of the primitive polynomial; Xilinx XAPP052's table) of maximum-length LFSRs
 _MLS_TAPS = {7: (7, 6), 8: (8, 6, 5, 4), 9: (9, 5), 10: (10, 7), 11: (11, 9), 12: (12, 6, 4, 1), 13: (13, 4, 3, 1)}
 
@@ -81,8 +83,6 @@ class RationalModel:
         return z1**self.nk * np.polyval(self.b[::-1], z1) / np.polyval(self.a[::-1], z1)
 
     def pulse_response(self, n: int) -> np.ndarray:
-        from scipy.signal import lfilter
-
         x = np.zeros(n)
         x[0] = 1.0
         return lfilter(np.concatenate([np.zeros(self.nk), self.b]), self.a, x)
@@ -189,8 +189,6 @@ def fit_steiglitz_mcbride(u, y, *, nb: int, na: int, nk: int, iterations: int = 
     """Fit y = z^-nk B/A u in the time domain from a record that starts at rest (zero initial conditions), by the
     Steiglitz-McBride iteration (1965): least squares of the equation error on u and y prefiltered by 1 / A_prev,
     which at convergence minimises the output error (unbiased under white output noise, unlike plain ARX)."""
-    from scipy.signal import lfilter
-
     u = np.asarray(u, dtype=float)
     y = np.asarray(y, dtype=float)
     if u.shape != y.shape or u.ndim != 1:

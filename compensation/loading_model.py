@@ -32,6 +32,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
+from rthm_mj.compensation.dsp import lfilter
 from rthm_mj.compensation.loading_fit import RationalModel, fit_steiglitz_mcbride
 
 #: taps of the FIR that reads the dead time (it must reach past the longest dead time: 64 exchanges = 0.64 s at
@@ -104,8 +105,6 @@ def dead_time(u, y) -> int:
 
 def output_error(model: RationalModel, u: np.ndarray, y: np.ndarray) -> float:
     """rms(y - model u) / rms(y) on a record from rest (inf for an unstable model)."""
-    from scipy.signal import lfilter
-
     if not model.stable:
         return float("inf")
     yh = lfilter(np.concatenate([np.zeros(model.nk), model.b]), model.a, u)
@@ -114,8 +113,6 @@ def output_error(model: RationalModel, u: np.ndarray, y: np.ndarray) -> float:
 
 def _refit_numerator(a: np.ndarray, u: np.ndarray, y: np.ndarray, nb: int, nk: int) -> RationalModel:
     """B for a fixed (stable) A: y = z^-nk B / A u is linear in B (least squares on u filtered by 1 / A)."""
-    from scipy.signal import lfilter
-
     uf = lfilter([1.0], a, u)
     n = u.size
     X = np.column_stack([np.concatenate([np.zeros(nk + j), uf[: n - nk - j]]) for j in range(nb + 1)])

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rthm_mj.compensation.dsp import lfilter
 from rthm_mj.compensation.loading_fit import fit_rational
 
 
@@ -43,8 +44,6 @@ class LookAheadFilter:
 
 
 def _impulse(num: np.ndarray, den: np.ndarray, n: int) -> np.ndarray:
-    from scipy.signal import lfilter  # imported where used: ``rthm --help`` stays fast
-
     x = np.zeros(n)
     x[0] = 1.0
     return lfilter(num, den, x)

@@ -19,7 +19,9 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy import interpolate, optimize, signal
+from scipy import interpolate, optimize
+
+from rthm_mj.compensation.dsp import correlate_full, welch
 
 
 @dataclass(frozen=True)
@@ -81,7 +83,7 @@ def xcorr_delay(test, ref, dt: float, max_lag_s: float | None = None) -> float:
         return 0.0
     n = a.size
     max_lag = n // 4 if max_lag_s is None else max(1, min(n - 2, int(round(max_lag_s / dt))))
-    cc = signal.correlate(a, b, mode="full", method="fft")  # index n-1 is zero lag
+    cc = correlate_full(a, b)  # index n-1 is zero lag
     lags = np.arange(-(n - 1), n)
     sel = np.abs(lags) <= max_lag
     cc, lags = cc[sel], lags[sel]
@@ -130,5 +132,5 @@ def psd(x, dt: float, segment_s: float | None = None) -> tuple[np.ndarray, np.nd
         raise ValueError(f"dt must be > 0, got {dt}")
     nper = x.size // 8 if segment_s is None else int(round(segment_s / dt))
     nper = int(min(x.size, max(nper, min(256, x.size))))
-    f, p = signal.welch(x, fs=1.0 / dt, window="hann", nperseg=nper, noverlap=nper // 2, detrend="constant")
+    f, p = welch(x, 1.0 / dt, nper)  # Hann, half overlap, each segment's mean removed
     return f, p

@@ -22,6 +22,7 @@ from rthm_mj.config import TestConfig
 from rthm_mj.errors import ConfigError
 from rthm_mj.objects import SYNC_QUANTITIES
 from rthm_mj.tower.params import TowerParams
+from rthm_mj.virtual_test import run_test
 
 METRICS = ("J1_percent", "J2_percent", "J3_percent")
 REFINEMENTS = (1, 2, 4)  # h, h/2, h/4
@@ -62,8 +63,7 @@ def step_study(
     """The study on ``cfg`` for each compensator (see the module docstring). A test that does not complete is
     reported with its status and leaves that compensator's convergence out (``status`` per step); ``run``: the
     function that runs one configuration (default ``rthm_mj.virtual_test.run_test``)."""
-    if run is None:
-        from rthm_mj.virtual_test import run_test as run
+    run = run_test if run is None else run
     if not compensators:
         raise ConfigError("step study: give at least one compensator")
     steps = steps_of(cfg, h_s)
