@@ -30,6 +30,7 @@ import numpy as np
 
 from rthm_mj.config import TestConfig
 from rthm_mj.diagnostics import error_split, force_tracking_tf, pure_delay_response, tracking_criteria
+from rthm_mj.errors import RthmError
 from rthm_mj.hybrid import run_loop
 from rthm_mj.identify import drive_open_loop
 from rthm_mj.result import HybridTestResult
@@ -41,7 +42,9 @@ from rthm_mj.virtual_test import (
     make_physical,
     make_rotor,
     make_tower,
+    make_wind,
     n_exchanges,
+    run_reference,
 )
 
 PULSE_N = 0.1  # pulse of the noise-free response test (model scale); the rig is linear at this amplitude
@@ -190,24 +193,48 @@ def _marks_hz(result: HybridTestResult) -> dict:
     return out
 
 
-def attach_diagnostics(result: HybridTestResult, cfg: TestConfig, *, oracle: bool = True, passes: int = 2) -> None:
-    """Add "tracking", "error_split", "transfer" and (``oracle``) "oracle" to ``result.metrics``."""
+def attach_diagnostics(
+    result: HybridTestResult, cfg: TestConfig, *, oracle: bool = True, passes: int = 2, computed=None
+) -> None:
+    """Add "tracking", "error_split", "transfer" and (``oracle``) "oracle" to ``result.metrics`` (``computed``:
+    see ``attach_oracle``)."""
     result.metrics.update(tracking_diagnostics(result, cfg))
     if oracle:
-        attach_oracle(result, cfg, passes=passes)
+        attach_oracle(result, cfg, passes=passes, computed=computed)
 
 
-def attach_oracle(result: HybridTestResult, cfg: TestConfig, *, passes: int = 2, wind=None) -> None:
+def starts_from_reference(cfg: TestConfig) -> bool:
+    """Whether the oracle of ``cfg`` starts from the reference's desired force (the reference is of the test's
+    tower), so that it does not depend on the test and can run beside it (``oracle_from_reference``)."""
+    return cfg.reference_tower == cfg.tower
+
+
+def oracle_from_reference(cfg: TestConfig, passes: int = 2) -> tuple:
+    """(oracle record, last pass's change) of ``cfg`` started from its reference's desired force, computing the
+    wind and the reference itself (the same numbers as the test's: both are deterministic). For a process beside
+    the one that runs the test (``rthm run`` on two CPUs); ``attach_oracle(..., computed=...)`` takes it."""
+    wind = make_wind(cfg)
+    ref = run_reference(cfg, wind)
+    if ref.n == 0 or not ref.completed:
+        raise RthmError(f"the reference did not complete ({ref.status}): the oracle starts from the test instead")
+    return run_oracle(cfg, wind, ref["FDes_[N]"], passes=passes)
+
+
+def attach_oracle(result: HybridTestResult, cfg: TestConfig, *, passes: int = 2, wind=None, computed=None) -> None:
     """Add "oracle" to ``result.metrics`` and its record to ``result.parts`` (``wind``: the test's, where the
-    result no longer holds it)."""
+    result no longer holds it; ``computed``: ``oracle_from_reference(cfg, passes)``'s result, computed beside the
+    test, taken where the oracle starts from the reference)."""
     wind = result.parts.get("wind") if wind is None else wind
     # the first guess: the reference's desired force where the reference is of the test's tower (see the module
     # docstring), else the test's
     ref = result.reference
     usable = ref is not None and ref.n > 0 and "FDes_[N]" in ref.channels
-    start = "reference" if usable and cfg.reference_tower == cfg.tower else "test"
-    guess = (ref if start == "reference" else result.test)["FDes_[N]"]
-    rec, change = run_oracle(cfg, wind, guess, passes=passes)
+    start = "reference" if usable and starts_from_reference(cfg) else "test"
+    if computed is not None and start == "reference":
+        rec, change = computed
+    else:
+        guess = (ref if start == "reference" else result.test)["FDes_[N]"]
+        rec, change = run_oracle(cfg, wind, guess, passes=passes)
     om = compute_metrics(rec, result.reference, cfg)
     om["status"] = rec.status
     om["last_pass_change_N"] = change

@@ -25,6 +25,13 @@ def register(sub) -> None:
         action="store_true",
         help="skip the oracle bound (true future + exact inverse of the loading system: two more runs)",
     )
+    p.add_argument(
+        "--workers",
+        type=int_in("--workers", 1, 64),
+        default=None,
+        help="processes: 2 runs the oracle bound in a second process beside the test (the same numbers); default "
+        "2 where this process may use two CPUs or more and the run lasts 200 s (full scale) or more, else 1",
+    )
     from rthm_mj.viz.cli_args import add_rerun_argument
 
     add_rerun_argument(p)
@@ -43,6 +50,70 @@ def add_test_source(p) -> None:
         help="full-scale seconds (default 380)",
     )
     p.add_argument("--seed", type=int_in("--seed", 0), default=None, help="wind and noise seed")
+
+
+#: below this run length (full-scale s) ``rthm run`` computes the oracle in its own process unless --workers 2: the
+#: second process first spends ~1.7 s (its imports, its wind and reference) before the oracle, which takes ~2.4 s
+#: at 380 s (a pulse response + two passes) and about half at 200 s
+BESIDE_MIN_DURATION_S = 200.0
+
+
+class _OracleBeside:
+    """The oracle bound computed in a second process while this one runs the test (``rthm_mj.oracle
+    .oracle_from_reference``: its own wind and reference, the same numbers). ``result`` gives what it computed,
+    or None (the oracle is then computed here, after the test, as with one process), and ends the process."""
+
+    def __init__(self, pool, cfg):
+        from rthm_mj.oracle import oracle_from_reference
+
+        self._pool = pool
+        self._future = pool.submit(oracle_from_reference, cfg)
+
+    def result(self):
+        """What the second process computed (waiting for it), or None where it failed; ends the process."""
+        import sys
+
+        try:
+            return self._future.result()
+        except Exception as exc:
+            print(
+                f"rthm run: warning: the oracle's second process failed ({type(exc).__name__}: {exc}); "
+                "computing it here",
+                file=sys.stderr,
+            )
+            return None
+        finally:
+            self._pool.shutdown(wait=True)
+
+    def abandon(self) -> None:
+        """End the second process now, without its result (the test was interrupted or failed)."""
+        procs = list(getattr(self._pool, "_processes", None) or {})  # Python < 3.14 has no terminate_workers()
+        procs = [self._pool._processes[k] for k in procs]
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            proc.terminate()
+
+
+def _oracle_beside(args, cfg):
+    """An ``_OracleBeside`` where it applies (the oracle asked for, two workers, an oracle that starts from the
+    reference), else None."""
+    import os
+
+    from rthm_mj.task_graph import start_pool
+
+    workers = args.workers
+    if workers is None:  # two where two CPUs are ours and the oracle outlasts a second process's start
+        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        workers = min(cpus, 2) if cfg.duration_full_s >= BESIDE_MIN_DURATION_S else 1
+    if args.no_oracle or workers < 2:
+        return None
+    pool = start_pool(2, ("rthm_mj.oracle",))  # first: it imports while this process does
+    from rthm_mj.oracle import starts_from_reference
+
+    if not starts_from_reference(cfg):  # the oracle starts from the test's desired force: after the test
+        pool.shutdown(wait=False, cancel_futures=True)
+        return None
+    return _OracleBeside(pool, cfg)
 
 
 def build_config(args, compensator: bool = True):
@@ -149,8 +220,6 @@ def run(args) -> int:
     from rthm_mj.atomic import check_output_dir, listed_files
     from rthm_mj.errors import Interrupted
     from rthm_mj.exitcodes import INTERRUPTED, RUNTIME_FAILURE, code_for_status
-    from rthm_mj.oracle import attach_diagnostics
-    from rthm_mj.virtual_test import run_test
 
     cfg = build_config(args)
     check_output_dir(args.out)
@@ -160,6 +229,10 @@ def run(args) -> int:
 
         sink = sink_from_args(args.rerun, bind=args.rerun_bind)  # checks its target; unreachable: warns, None
     interrupted = False
+    beside = _oracle_beside(args, cfg)  # before the imports below: its process imports while this one does
+    from rthm_mj.oracle import attach_diagnostics
+    from rthm_mj.virtual_test import run_test
+
     try:
         try:
             result = run_test(cfg, sink=sink)
@@ -170,11 +243,20 @@ def run(args) -> int:
                 sink.summary(result.summary())
             except Exception as exc:
                 print(f"rthm run: warning: --rerun: the summary was not sent: {exc}", file=sys.stderr)
+    except BaseException:
+        if beside is not None:
+            beside.abandon()
+        raise
     finally:
         if sink is not None:
             sink.close()
+    computed = None
+    if beside is not None and interrupted:
+        beside.abandon()
+    elif beside is not None:
+        computed = beside.result()
     try:  # diagnostics (oracle, tracking, error split) are extra: their failure never loses the record
-        attach_diagnostics(result, cfg, oracle=not args.no_oracle)
+        attach_diagnostics(result, cfg, oracle=not args.no_oracle, computed=computed)
     except Exception as exc:
         print(f"rthm run: warning: diagnostics not computed: {type(exc).__name__}: {exc}", file=sys.stderr)
     rc = INTERRUPTED if interrupted else code_for_status(result.status)

@@ -1,0 +1,68 @@
+"""``rthm run --workers 2``: the oracle bound computed in a second process beside the test gives the same
+numbers as in one process; the default keeps short runs in one process; the second process is ended when the
+test cannot use it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import pytest
+
+from rthm_mj.cli import main
+from rthm_mj.cli.run import BESIDE_MIN_DURATION_S, _oracle_beside
+from rthm_mj.loadcases import load_case
+
+
+def _summary(capsys, argv) -> dict:
+    assert main(argv) == 0
+    d = json.loads(capsys.readouterr().out)
+    for k in ("wall_s", "timing"):
+        d.pop(k)
+    return d
+
+
+def test_the_oracle_beside_the_test_is_the_same(capsys):
+    argv = ["run", "--lc", "2", "--duration", "40", "--json"]
+    one = _summary(capsys, [*argv, "--workers", "1"])
+    two = _summary(capsys, [*argv, "--workers", "2"])
+    assert two["oracle"]["passes"] == 2 and two["oracle"]["start"] == "reference"
+    assert two == one
+
+
+def _args(workers=None, no_oracle=False):
+    return argparse.Namespace(workers=workers, no_oracle=no_oracle)
+
+
+def test_default_is_one_process_for_a_short_run_and_with_no_oracle():
+    assert _oracle_beside(_args(), load_case(2, duration_full_s=BESIDE_MIN_DURATION_S - 1)) is None
+    assert _oracle_beside(_args(2, no_oracle=True), load_case(2)) is None
+    assert _oracle_beside(_args(1), load_case(2)) is None
+
+
+def test_an_oracle_that_starts_from_the_test_stays_in_this_process():
+    cfg = load_case(2).replace(tower="as-built", reference_tower="design")
+    assert _oracle_beside(_args(2), cfg) is None
+
+
+def test_abandon_ends_the_second_process():
+    beside = _oracle_beside(_args(2), load_case(2))
+    assert beside is not None
+    deadline = time.monotonic() + 60
+    while not beside._pool._processes and time.monotonic() < deadline:  # spawned on demand
+        time.sleep(0.05)
+    procs = list(beside._pool._processes.values())
+    assert procs
+    beside.abandon()
+    for p in procs:
+        p.join(timeout=10)
+        assert not p.is_alive()
+
+
+@pytest.mark.parametrize("value", ["0", "x"])
+def test_bad_workers_is_refused(capsys, value):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "--workers", value])
+    assert exc.value.code == 2
+    assert "--workers" in capsys.readouterr().err
