@@ -6,7 +6,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -66,3 +70,52 @@ def test_bad_workers_is_refused(capsys, value):
         main(["run", "--workers", value])
     assert exc.value.code == 2
     assert "--workers" in capsys.readouterr().err
+
+
+def _children(pid: int) -> set[int]:
+    try:
+        text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
+    except OSError:
+        return set()
+    return {int(c) for c in text.split()}
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_stops_the_run_and_its_second_process(tmp_path, sig):
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rthm_mj.cli", "run", "--lc", "2", "--workers", "2", "--out", str(out), "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # as in a terminal, not a background job
+    )
+    try:
+        seen: set[int] = set()
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None:  # the second process (past the tracker) is up
+            seen |= _children(proc.pid)
+            if len(seen) >= 2:
+                break
+            time.sleep(0.05)
+        time.sleep(2.0)  # into the computation
+        proc.send_signal(sig)
+        rc = proc.wait(30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert rc == 130, proc.stderr.read()
+    time.sleep(0.5)
+    assert len(seen) >= 2 and not any(_alive(p) for p in seen), "the second process outlived the run"
+    summary = json.loads(proc.stdout.read())
+    assert summary["exit_code"] == 130
+    assert "oracle" not in summary  # stopped: no oracle computed after the signal
+    if (out / "complete.json").exists():  # the record so far, where the test had begun
+        assert json.loads((out / "complete.json").read_text())["status"].startswith("interrupted")

@@ -255,8 +255,9 @@ def run(args) -> int:
         beside.abandon()
     elif beside is not None:
         computed = beside.result()
-    try:  # diagnostics (oracle, tracking, error split) are extra: their failure never loses the record
-        attach_diagnostics(result, cfg, oracle=not args.no_oracle, computed=computed)
+    try:  # diagnostics (oracle, tracking, error split) are extra: their failure never loses the record; after an
+        # interrupt the command stops: no oracle (two more closed-loop runs) is computed then
+        attach_diagnostics(result, cfg, oracle=not (args.no_oracle or interrupted), computed=computed)
     except Exception as exc:
         print(f"rthm run: warning: diagnostics not computed: {type(exc).__name__}: {exc}", file=sys.stderr)
     rc = INTERRUPTED if interrupted else code_for_status(result.status)
