@@ -204,6 +204,12 @@ class TestConfig:
         delay = {} if self.transport_delay_s is None else {"transport_delay_s": self.transport_delay_s}
         LoadingParams(**delay).delay_steps(h)
 
+    @property
+    def reference_is_test_tower(self) -> bool:
+        """The reference simulates the test's tower variant (then its desired force is the trajectory of perfect
+        tracking on this rig, which the oracle bound starts from: ``rthm_mj.oracle``)."""
+        return self.reference_tower == self.tower
+
     def replace(self, **changes) -> TestConfig:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)

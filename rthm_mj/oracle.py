@@ -206,7 +206,7 @@ def attach_diagnostics(
 def starts_from_reference(cfg: TestConfig) -> bool:
     """Whether the oracle of ``cfg`` starts from the reference's desired force (the reference is of the test's
     tower), so that it does not depend on the test and can run beside it (``oracle_from_reference``)."""
-    return cfg.reference_tower == cfg.tower
+    return cfg.reference_is_test_tower
 
 
 def oracle_from_reference(cfg: TestConfig, passes: int = 2) -> tuple:

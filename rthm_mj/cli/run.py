@@ -105,15 +105,10 @@ def _oracle_beside(args, cfg):
     if workers is None:  # two where two CPUs are ours and the oracle outlasts a second process's start
         cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
         workers = min(cpus, 2) if cfg.duration_full_s >= BESIDE_MIN_DURATION_S else 1
-    if args.no_oracle or workers < 2:
+    # an oracle that starts from the test's desired force (another reference tower) waits for the test
+    if args.no_oracle or workers < 2 or not cfg.reference_is_test_tower:
         return None
-    pool = start_pool(2, ("rthm_mj.oracle",))  # first: it imports while this process does
-    from rthm_mj.oracle import starts_from_reference
-
-    if not starts_from_reference(cfg):  # the oracle starts from the test's desired force: after the test
-        pool.shutdown(wait=False, cancel_futures=True)
-        return None
-    return _OracleBeside(pool, cfg)
+    return _OracleBeside(start_pool(2, ("rthm_mj.oracle",)), cfg)  # first: it imports while this process does
 
 
 def build_config(args, compensator: bool = True):
