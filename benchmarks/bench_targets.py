@@ -6,6 +6,8 @@ One core (this process pinned to one CPU with ``os.sched_setaffinity``; medians 
 - the test loop's real-time factor (model time / wall time of the loop), one exchange's p99, the rotor step's
   median (3 blades x 19 nodes, 13 x 13 field), from the run's own per-exchange timing;
 - one ``rthm run --lc 2 --json --no-oracle`` in a fresh interpreter: start to exit, and its worst exchange;
+- the README's main job, ``rthm run``, in a fresh interpreter on ``--cores`` CPUs (the oracle beside the test) and
+  with ``--workers 1``;
 Two cores (the pin released; ``--cores``):
 - ``rthm table`` (LC1-LC5 x its compensators, one shared reference per load case) on 2 worker processes, with
   the oracle bound (the default) and without (``--no-oracle``);
@@ -93,6 +95,28 @@ def measure_fresh_process(cpu: int) -> dict:
     }
 
 
+def measure_main_job(cores: int) -> dict:
+    """The README's main job, ``rthm run`` (LC2, the oracle included), in a new interpreter on ``cores`` CPUs (its
+    default ``--workers``: the oracle beside the test where there are two) and with ``--workers 1``: start to exit."""
+    import subprocess
+
+    code = "import sys; from rthm_mj.cli import main; sys.exit(main())"
+    cpus = set(range(os.cpu_count() or 1)[:cores])  # the machine's, whatever this process is pinned to
+    out = {}
+    for key, extra in (("main_job_s", []), ("main_job_one_process_s", ["--workers", "1"])):
+        t0 = time.perf_counter()
+        r = subprocess.run(
+            [sys.executable, "-c", code, "run", "--json", *extra],
+            capture_output=True,
+            text=True,
+            preexec_fn=lambda: os.sched_setaffinity(0, cpus),
+        )
+        out[key] = time.perf_counter() - t0
+        if r.returncode != 0:
+            raise RuntimeError(f"rthm run failed ({r.returncode}): {r.stderr[-500:]}")
+    return out
+
+
 def measure_table(cores: int, oracle: bool = True) -> dict:
     """``rthm table`` (``oracle=False``: ``--no-oracle``, keys ``table_no_oracle_*``) on ``cores`` workers."""
     from rthm_mj.table import compute_table
@@ -172,6 +196,7 @@ def main(argv=None) -> int:
     m = {"cpu_count": os.cpu_count(), "load_average_1min_at_start": os.getloadavg()[0]}
     m.update(measure_one_core(args.repeats, args.cpu))
     m.update(measure_fresh_process(args.cpu))
+    m.update(measure_main_job(args.cores))
     os.sched_setaffinity(0, all_cpus)
     if not args.no_table:
         m.update(measure_table(args.cores))
@@ -218,6 +243,10 @@ def main(argv=None) -> int:
         f"a fresh `rthm run --lc 2 --json --no-oracle` (one core): {m['fresh_process_s']:.2f} s from start to exit "
         f"(the run {m['fresh_process_run_wall_s']:.2f} s of it), worst exchange "
         f"{m['fresh_process_exchange_max_ms']:.3f} ms"
+    )
+    print(
+        f"the main job, a fresh `rthm run` (oracle included) on {args.cores} cores: {m['main_job_s']:.2f} s from start "
+        f"to exit ({m['main_job_one_process_s']:.2f} s with --workers 1)"
     )
     return 0
 
