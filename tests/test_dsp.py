@@ -9,11 +9,14 @@ import sys
 
 import numpy as np
 import pytest
+import scipy
 from scipy import signal
 
 from rthm_mj.compensation import dsp
 
 RNG = np.random.default_rng(2026)
+#: scipy 1.17's welch/csd/coherence run through ShortTimeFFT, whose operations dsp performs (bit for bit there)
+SCIPY_SHORT_TIME_FFT = tuple(int(v) for v in scipy.__version__.split(".")[:2]) >= (1, 17)
 
 
 def _stable_a(na: int) -> np.ndarray:
@@ -79,7 +82,10 @@ def test_welch_csd_coherence_are_scipys_bit_for_bit(n, nper, fs):
         (dsp.coherence(x, y, fs, nper), signal.coherence(x, y, fs=fs, nperseg=nper, detrend="constant")),
     ):
         np.testing.assert_array_equal(mine[0], theirs[0])
-        np.testing.assert_array_equal(mine[1], theirs[1])
+        if SCIPY_SHORT_TIME_FFT:
+            np.testing.assert_array_equal(mine[1], theirs[1])
+        else:  # scipy < 1.17 averaged in another order (its _spectral_helper): the same to round-off
+            np.testing.assert_allclose(mine[1], theirs[1], rtol=1e-12, atol=0.0)
 
 
 def test_welch_of_a_sine_has_its_variance():
