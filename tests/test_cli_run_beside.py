@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from rthm_mj.cli import main
-from rthm_mj.cli.run import BESIDE_MIN_DURATION_S, _oracle_beside
+from rthm_mj.cli.oracle_beside import BESIDE_MIN_DURATION_S, oracle_beside
 from rthm_mj.loadcases import load_case
 
 
@@ -40,28 +40,29 @@ def _args(workers=None, no_oracle=False):
 
 
 def test_default_is_one_process_for_a_short_run_and_with_no_oracle():
-    assert _oracle_beside(_args(), load_case(2, duration_full_s=BESIDE_MIN_DURATION_S - 1)) is None
-    assert _oracle_beside(_args(2, no_oracle=True), load_case(2)) is None
-    assert _oracle_beside(_args(1), load_case(2)) is None
+    assert oracle_beside(_args(), load_case(2, duration_full_s=BESIDE_MIN_DURATION_S - 1)) is None
+    assert oracle_beside(_args(2, no_oracle=True), load_case(2)) is None
+    assert oracle_beside(_args(1), load_case(2)) is None
 
 
 def test_an_oracle_that_starts_from_the_test_stays_in_this_process():
     cfg = load_case(2).replace(tower="as-built", reference_tower="design")
-    assert _oracle_beside(_args(2), cfg) is None
+    assert oracle_beside(_args(2), cfg) is None
 
 
 def test_abandon_ends_the_second_process():
-    beside = _oracle_beside(_args(2), load_case(2))
+    beside = oracle_beside(_args(2), load_case(2))
     assert beside is not None
     deadline = time.monotonic() + 60
     while not beside._pool._processes and time.monotonic() < deadline:  # spawned on demand
         time.sleep(0.05)
-    procs = list(beside._pool._processes.values())
-    assert procs
+    pids = [p.pid for p in beside._pool._processes.values()]
+    assert pids
     beside.abandon()
-    for p in procs:
-        p.join(timeout=10)
-        assert not p.is_alive()
+    deadline = time.monotonic() + 10  # the pool's own thread reaps the process: look at the pid, not the handle
+    while any(_alive(pid) for pid in pids) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(_alive(pid) for pid in pids)
 
 
 @pytest.mark.parametrize("value", ["0", "x"])

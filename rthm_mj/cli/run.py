@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from rthm_mj.cli._common import in_range_arg, int_in, print_json
+from rthm_mj.cli.oracle_beside import oracle_beside
 from rthm_mj.config import COMPENSATORS, RANGES
 from rthm_mj.objects import FATIGUE_QUANTITIES, SYNC_QUANTITIES
 
@@ -50,65 +51,6 @@ def add_test_source(p) -> None:
         help="full-scale seconds (default 380)",
     )
     p.add_argument("--seed", type=int_in("--seed", 0), default=None, help="wind and noise seed")
-
-
-#: below this run length (full-scale s) ``rthm run`` computes the oracle in its own process unless --workers 2: the
-#: second process first spends ~1.7 s (its imports, its wind and reference) before the oracle, which takes ~2.4 s
-#: at 380 s (a pulse response + two passes) and about half at 200 s
-BESIDE_MIN_DURATION_S = 200.0
-
-
-class _OracleBeside:
-    """The oracle bound computed in a second process while this one runs the test (``rthm_mj.oracle
-    .oracle_from_reference``: its own wind and reference, the same numbers). ``result`` gives what it computed,
-    or None (the oracle is then computed here, after the test, as with one process), and ends the process."""
-
-    def __init__(self, pool, cfg):
-        from rthm_mj.oracle import oracle_from_reference
-
-        self._pool = pool
-        self._future = pool.submit(oracle_from_reference, cfg)
-
-    def result(self):
-        """What the second process computed (waiting for it), or None where it failed; ends the process."""
-        import sys
-
-        try:
-            return self._future.result()
-        except Exception as exc:
-            print(
-                f"rthm run: warning: the oracle's second process failed ({type(exc).__name__}: {exc}); "
-                "computing it here",
-                file=sys.stderr,
-            )
-            return None
-        finally:
-            self._pool.shutdown(wait=True)
-
-    def abandon(self) -> None:
-        """End the second process now, without its result (the test was interrupted or failed)."""
-        procs = list(getattr(self._pool, "_processes", None) or {})  # Python < 3.14 has no terminate_workers()
-        procs = [self._pool._processes[k] for k in procs]
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            proc.terminate()
-
-
-def _oracle_beside(args, cfg):
-    """An ``_OracleBeside`` where it applies (the oracle asked for, two workers, an oracle that starts from the
-    reference), else None."""
-    import os
-
-    from rthm_mj.task_graph import start_pool
-
-    workers = args.workers
-    if workers is None:  # two where two CPUs are ours and the oracle outlasts a second process's start
-        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-        workers = min(cpus, 2) if cfg.duration_full_s >= BESIDE_MIN_DURATION_S else 1
-    # an oracle that starts from the test's desired force (another reference tower) waits for the test
-    if args.no_oracle or workers < 2 or not cfg.reference_is_test_tower:
-        return None
-    return _OracleBeside(start_pool(2, ("rthm_mj.oracle",)), cfg)  # first: it imports while this process does
 
 
 def build_config(args, compensator: bool = True):
@@ -224,7 +166,7 @@ def run(args) -> int:
 
         sink = sink_from_args(args.rerun, bind=args.rerun_bind)  # checks its target; unreachable: warns, None
     interrupted = False
-    beside = _oracle_beside(args, cfg)  # before the imports below: its process imports while this one does
+    beside = oracle_beside(args, cfg)  # before the imports below: its process imports while this one does
     from rthm_mj.oracle import attach_diagnostics
     from rthm_mj.virtual_test import run_test
 
