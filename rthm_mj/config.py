@@ -131,7 +131,7 @@ class TestConfig:
     dt_exchange_s: float = 0.01
     # MuJoCo's time step of the test rig and the reference tower (model-scale s; None = the tower model's 0.5 ms): a
     # whole divisor of dt_exchange_s and of the transport delay. For time-step convergence checks: the metrics carry
-    # a first-order discretisation error (benchmarks/bench_dt_convergence.py measures it)
+    # a first-order discretisation error (``rthm study step`` measures it)
     dt_physics_s: float | None = None
     # identification before the test (starts the adaptive compensator, eqs. 9-11), model-scale seconds
     identification_s: float = 10.0

@@ -203,12 +203,6 @@ def attach_diagnostics(
         attach_oracle(result, cfg, passes=passes, computed=computed)
 
 
-def starts_from_reference(cfg: TestConfig) -> bool:
-    """Whether the oracle of ``cfg`` starts from the reference's desired force (the reference is of the test's
-    tower), so that it does not depend on the test and can run beside it (``oracle_from_reference``)."""
-    return cfg.reference_is_test_tower
-
-
 def oracle_from_reference(cfg: TestConfig, passes: int = 2) -> tuple:
     """(oracle record, last pass's change) of ``cfg`` started from its reference's desired force, computing the
     wind and the reference itself (the same numbers as the test's: both are deterministic). For a process beside
@@ -229,7 +223,7 @@ def attach_oracle(result: HybridTestResult, cfg: TestConfig, *, passes: int = 2,
     # docstring), else the test's
     ref = result.reference
     usable = ref is not None and ref.n > 0 and "FDes_[N]" in ref.channels
-    start = "reference" if usable and starts_from_reference(cfg) else "test"
+    start = "reference" if usable and cfg.reference_is_test_tower else "test"
     if computed is not None and start == "reference":
         rec, change = computed
     else:

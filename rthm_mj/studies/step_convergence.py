@@ -9,7 +9,7 @@ reports. Where p is far from 1 (a metric that barely moves, or an adaptive compe
 noise-driven path) the estimate is not in the asymptotic range: ``change_h_to_h4`` = J(h) - J(h/4) is the measured
 change. On LC2 the default 0.5 ms step adds about 0.07 percentage points to the tower-top J1 (docs/hybrid_test.md).
 
-Pure numerics: the CLI (``rthm study step``) and ``benchmarks/bench_dt_convergence.py`` print it.
+Pure numerics: the CLI (``rthm study step``) prints it.
 """
 
 from __future__ import annotations
