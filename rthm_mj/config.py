@@ -18,7 +18,7 @@ from rthm_mj.compensation.registry import NAMES as COMPENSATORS
 from rthm_mj.compensation.registry import check_params as check_compensator_params
 from rthm_mj.errors import ConfigError
 from rthm_mj.hybrid import SafetyLimits
-from rthm_mj.tower.params import LoadingParams
+from rthm_mj.tower.params import LoadingParams, TowerParams
 from rthm_mj.validate import Range
 
 TOWER_VARIANTS = ("design", "as-built")
@@ -203,6 +203,12 @@ class TestConfig:
             )
         delay = {} if self.transport_delay_s is None else {"transport_delay_s": self.transport_delay_s}
         LoadingParams(**delay).delay_steps(h)
+
+    @property
+    def physics_step_s(self) -> float:
+        """MuJoCo's step of the rig and the reference tower (model-scale s): ``dt_physics_s``, else the tower
+        model's default."""
+        return TowerParams().dt_physics_s if self.dt_physics_s is None else float(self.dt_physics_s)
 
     @property
     def reference_is_test_tower(self) -> bool:

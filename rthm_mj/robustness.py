@@ -42,7 +42,7 @@ from rthm_mj.config_load import config_from_mapping
 from rthm_mj.errors import ConfigError
 from rthm_mj.stability import analyse, with_compensator
 from rthm_mj.sweep import load_rows, run_sweep
-from rthm_mj.tower.params import AS_BUILT_F1_HZ, DESIGN_F1_HZ, LoadingParams, TowerParams
+from rthm_mj.tower.params import AS_BUILT_F1_HZ, DESIGN_F1_HZ, LoadingParams
 from rthm_mj.validate import read_toml
 from rthm_mj.virtual_test import make_wind, run_reference, run_test
 
@@ -182,8 +182,7 @@ class RobustnessSpec:
 
     @property
     def base_dt_physics_s(self) -> float:
-        h = self.base.dt_physics_s
-        return TowerParams().dt_physics_s if h is None else h
+        return self.base.physics_step_s
 
     def runs(self) -> list[_SampleRun]:
         return [

@@ -173,8 +173,7 @@ def make_rotor(cfg: TestConfig, wind):
 
 def make_tower(cfg: TestConfig, variant: str, with_loading: bool):
     preset = TowerParams.design if variant == "design" else TowerParams.as_built
-    step = {} if cfg.dt_physics_s is None else {"dt_physics_s": cfg.dt_physics_s}
-    tower = preset(segments=cfg.segments, **step)
+    tower = preset(segments=cfg.segments, dt_physics_s=cfg.physics_step_s)
     if with_loading and cfg.tower_f1_hz is not None:  # the test's physical tower, as built to another frequency
         tower = tower.replace(target_f1_hz=cfg.tower_f1_hz)
     loading = None

@@ -21,7 +21,6 @@ from collections.abc import Callable, Sequence
 from rthm_mj.config import TestConfig
 from rthm_mj.errors import ConfigError
 from rthm_mj.objects import SYNC_QUANTITIES
-from rthm_mj.tower.params import TowerParams
 from rthm_mj.virtual_test import run_test
 
 METRICS = ("J1_percent", "J2_percent", "J3_percent")
@@ -46,7 +45,7 @@ def convergence(values: Sequence[float]) -> dict:
 def steps_of(cfg: TestConfig, h_s: float | None = None) -> list[float]:
     """h, h/2, h/4 (s) from ``h_s`` (default: the configuration's step, else the tower model's), each checked as
     the configuration would check it (``ConfigError`` naming dt_physics_s)."""
-    h = h_s if h_s is not None else cfg.dt_physics_s if cfg.dt_physics_s is not None else TowerParams().dt_physics_s
+    h = cfg.physics_step_s if h_s is None else h_s
     steps = [h / k for k in REFINEMENTS]
     for s in steps:
         cfg.replace(dt_physics_s=s)
