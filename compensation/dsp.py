@@ -10,8 +10,10 @@ the results are bit for bit those of scipy 1.17 (tests/test_dsp.py compares them
   is scipy's own ``lfilter`` (the reference the kernel is tested against), imported then.
 - ``correlate_full(a, b)``: ``scipy.signal.correlate(a, b, "full", method="fft")``, the zero-padded real FFTs of
   ``scipy.fft`` at ``next_fast_len``.
-- ``welch``, ``csd``, ``coherence`` (``fs``, ``nperseg``; periodic Hann window, half overlap, each segment's mean
-  removed, density scaling, one-sided, mean over segments): scipy's ``ShortTimeFFT`` path of these functions.
+- ``welch`` and ``welch_pair`` (``fs``, ``nperseg``; periodic Hann window, half overlap, each segment's mean
+  removed, density scaling, one-sided, mean over segments): scipy's ``ShortTimeFFT`` path of ``welch``, ``csd``
+  and ``coherence``; ``welch_pair`` gives all three of two records from one transform of each (scipy's three
+  calls transform the first record three times and the second twice).
 """
 
 from __future__ import annotations
@@ -78,10 +80,7 @@ def hann_periodic(n: int) -> np.ndarray:
     if n <= 1:
         return np.ones(n)
     fac = np.linspace(-np.pi, np.pi, n + 1, dtype=np.float64)
-    w = np.zeros(n + 1)
-    w += 0.5 * np.cos(0 * fac)
-    w += 0.5 * np.cos(1 * fac)
-    return w[:-1]
+    return (0.5 + 0.5 * np.cos(fac))[:-1]  # scipy's sum of cosine terms: 0 + 0.5 cos(0) is exactly 0.5
 
 
 def _segments(x: np.ndarray, nperseg: int, hop: int, n_seg: int) -> np.ndarray:
@@ -91,11 +90,10 @@ def _segments(x: np.ndarray, nperseg: int, hop: int, n_seg: int) -> np.ndarray:
     return s - np.mean(s, axis=-1, keepdims=True)
 
 
-def _spectra(x, y, fs: float, nperseg: int):
-    """(f, X, Y or None): the windowed, density-scaled one-sided spectra of each segment (``ShortTimeFFT``'s)."""
-    x = np.asarray(x, dtype=float)
-    same = y is None
-    n = x.size if same else max(x.size, np.asarray(y).size)
+def _spectra(x: np.ndarray, y: np.ndarray | None, fs: float, nperseg: int):
+    """(f, X, Y or None, nperseg): the windowed, density-scaled one-sided spectra of each segment
+    (``ShortTimeFFT``'s)."""
+    n = x.size  # y, where given, is of the same length (welch_pair)
     nperseg = int(nperseg)
     if nperseg < 1:
         raise ValueError(f"nperseg must be a positive integer, got {nperseg}")
@@ -103,19 +101,13 @@ def _spectra(x, y, fs: float, nperseg: int):
         nperseg = n  # as scipy (which warns)
     win = hann_periodic(nperseg)
     T = 1.0 / fs
-    fac = 1 / np.sqrt(sum(win.real**2 + win.imag**2) / T)  # the built-in sum, in order, as ShortTimeFFT's
+    fac = 1 / np.sqrt(sum(win**2) / T)  # the built-in sum, in order, as ShortTimeFFT's
     win = win * fac
     noverlap = nperseg // 2
     hop = nperseg - noverlap
     n_seg = (n - noverlap) // hop
-    if not same:
-        y = np.asarray(y, dtype=float)
-        if x.size < n:
-            x = np.concatenate((x, np.zeros(n - x.size)))
-        if y.size < n:
-            y = np.concatenate((y, np.zeros(n - y.size)))
-    X = sp_fft.rfft(_segments(x, nperseg, hop, n_seg) * win.conj(), n=nperseg, axis=-1)
-    Y = None if same else sp_fft.rfft(_segments(y, nperseg, hop, n_seg) * win.conj(), n=nperseg, axis=-1)
+    X = sp_fft.rfft(_segments(x, nperseg, hop, n_seg) * win, n=nperseg, axis=-1)
+    Y = None if y is None else sp_fft.rfft(_segments(y, nperseg, hop, n_seg) * win, n=nperseg, axis=-1)
     f = sp_fft.rfftfreq(nperseg, T)
     return f, X, Y, nperseg
 
@@ -128,24 +120,24 @@ def _one_sided_mean(P: np.ndarray, nperseg: int) -> np.ndarray:
     return P.mean(axis=-1) if P.shape[-1] > 1 else P.reshape(P.shape[:-1])
 
 
+def _power(X: np.ndarray, nperseg: int) -> np.ndarray:
+    return _one_sided_mean(X.real**2 + X.imag**2, nperseg).astype(complex).real
+
+
 def welch(x, fs: float, nperseg: int) -> tuple[np.ndarray, np.ndarray]:
     """(f, Pxx): ``scipy.signal.welch(x, fs=fs, nperseg=nperseg)`` (periodic Hann, half overlap, constant
     detrend, density, one-sided, mean)."""
-    f, X, _, m = _spectra(x, None, fs, nperseg)
-    P = X.real**2 + X.imag**2
-    return f, _one_sided_mean(P, m).astype(complex).real
+    f, X, _, m = _spectra(np.asarray(x, dtype=float), None, fs, nperseg)
+    return f, _power(X, m)
 
 
-def csd(x, y, fs: float, nperseg: int) -> tuple[np.ndarray, np.ndarray]:
-    """(f, Pxy): ``scipy.signal.csd(x, y, fs=fs, nperseg=nperseg)`` (conj(X) Y, the settings of ``welch``)."""
+def welch_pair(x, y, fs: float, nperseg: int) -> tuple[np.ndarray, ...]:
+    """(f, Pxx, Pxy, Cxy) of two records of one length: ``scipy.signal``'s ``welch(x)``, ``csd(x, y)`` (conj(X) Y)
+    and ``coherence(x, y)`` = |Pxy|^2 / Pxx / Pyy with the settings of ``welch``, from one transform of each."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if x.shape != y.shape or x.ndim != 1:
+        raise ValueError(f"welch_pair needs two 1-D records of one length, got shapes {x.shape} and {y.shape}")
     f, X, Y, m = _spectra(x, y, fs, nperseg)
-    P = Y * X.conj()
-    return f, _one_sided_mean(P, m).astype(complex)
-
-
-def coherence(x, y, fs: float, nperseg: int) -> tuple[np.ndarray, np.ndarray]:
-    """(f, Cxy): ``scipy.signal.coherence(x, y, fs=fs, nperseg=nperseg)`` = |Pxy|^2 / Pxx / Pyy."""
-    f, pxx = welch(x, fs, nperseg)
-    _, pyy = welch(y, fs, nperseg)
-    _, pxy = csd(x, y, fs, nperseg)
-    return f, np.abs(pxy) ** 2 / pxx / pyy
+    pxx, pyy = _power(X, m), _power(Y, m)
+    pxy = _one_sided_mean(Y * X.conj(), m).astype(complex)
+    return f, pxx, pxy, np.abs(pxy) ** 2 / pxx / pyy

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize
 
-from rthm_mj.compensation.dsp import coherence, correlate_full, csd, welch
+from rthm_mj.compensation.dsp import correlate_full, welch_pair
 
 MIN_SAMPLES = 200
 MIN_PERIOD_TOL = 0.01  # relative deviation of a sampling interval from the median that counts as a gap/jitter
@@ -263,9 +263,7 @@ def fit_actuator(
     nrmse = float(np.sqrt(np.sum(r * r) / den) * 100.0) if den > 0 else math.inf
     # frequency-domain view: H1 and coherence (Welch), and the fitted model with its hold
     nper = int(min(n - skip, max(256, 2 ** int(math.log2(max((n - skip) // 8, 256))))))
-    f, pcc = welch(c[sel], 1 / dt, nper)
-    _, pcm = csd(c[sel], m[sel], 1 / dt, nper)
-    _, coh = coherence(c[sel], m[sel], 1 / dt, nper)
+    f, pcc, pcm, coh = welch_pair(c[sel], m[sel], 1 / dt, nper)
     keep = (f > 0) & (pcc > 1e-12 * pcc.max())
     f, h1, coh = f[keep], pcm[keep] / pcc[keep], coh[keep]
     s = 2j * math.pi * f

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rthm_mj.compensation.dsp import coherence, csd, welch
+from rthm_mj.compensation.dsp import welch_pair
 from rthm_mj.metrics import xcorr_delay
 
 
@@ -52,9 +52,7 @@ def force_tracking_tf(desired, measured, dt: float, segment_s: float = 10.24) ->
     # at least 4 segments: with one, the coherence is 1 by construction
     nper = int(max(16, min(round(segment_s / dt), f.size // 4)))
     fs = 1.0 / dt
-    fr, pff = welch(f, fs, nper)
-    _, pfm = csd(f, m, fs, nper)
-    _, coh = coherence(f, m, fs, nper)
+    fr, pff, pfm, coh = welch_pair(f, m, fs, nper)
     with np.errstate(divide="ignore", invalid="ignore"):
         h = pfm / pff
         delay = -np.angle(h) / (2.0 * np.pi * fr) * 1e3

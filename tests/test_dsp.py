@@ -73,13 +73,15 @@ def test_hann_is_scipys_periodic_window(n):
     "n, nper, fs", [(474, 118, 100.0), (3707, 1024, 100.0), (4095, 512, 100.0), (3000, 255, 10.54), (300, 512, 100.0)]
 )
 @pytest.mark.filterwarnings("ignore:nperseg")
-def test_welch_csd_coherence_are_scipys_bit_for_bit(n, nper, fs):
+def test_welch_and_welch_pair_are_scipys_welch_csd_coherence_bit_for_bit(n, nper, fs):
     x = RNG.standard_normal(n)
     y = 0.5 * x + RNG.standard_normal(n)
+    f, pxx, pxy, cxy = dsp.welch_pair(x, y, fs, nper)
     for mine, theirs in (
         (dsp.welch(x, fs, nper), signal.welch(x, fs=fs, nperseg=nper, detrend="constant")),
-        (dsp.csd(x, y, fs, nper), signal.csd(x, y, fs=fs, nperseg=nper, detrend="constant")),
-        (dsp.coherence(x, y, fs, nper), signal.coherence(x, y, fs=fs, nperseg=nper, detrend="constant")),
+        ((f, pxx), signal.welch(x, fs=fs, nperseg=nper, detrend="constant")),
+        ((f, pxy), signal.csd(x, y, fs=fs, nperseg=nper, detrend="constant")),
+        ((f, cxy), signal.coherence(x, y, fs=fs, nperseg=nper, detrend="constant")),
     ):
         np.testing.assert_array_equal(mine[0], theirs[0])
         if SCIPY_SHORT_TIME_FFT:
