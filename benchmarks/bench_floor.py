@@ -5,8 +5,9 @@ what the run cannot avoid while its results stay those of the MuJoCo rig at its 
 by up to 1.1 pp: ``bench_physics_step.py``) and of the BEM at its tolerance:
 
 - the rig's physics: MuJoCo's own C step of the test rig, ``mj_step(m, d, 20)`` per exchange with the sensor and
-  constraint stages skipped as the loop skips them, and no Python around it, times the exchanges the rig runs
-  (the test, and the identification records the default compensator needs: sine, multisine, PRBS);
+  constraint stages skipped and MuJoCo's stage timers paused as the loop does, and no Python around it, times the
+  exchanges the rig runs (the test, and the identification records the default compensator needs: sine,
+  multisine, PRBS);
 - the rotor: the compiled warm BEM step alone (``aero.step_jit``'s kernel, called with the arguments a real LC2
   step passes it, no Python wrapper) times the solves the run needs (the test's rotor, the reference's rotor and
   the default compensator's look-ahead: one each an exchange);
@@ -34,6 +35,7 @@ def physics_exchange_s(cfg, repeats: int, n: int = 2000) -> float:
     """Median (over ``repeats`` blocks of ``n``) of one exchange of MuJoCo's C step on the test rig."""
     import mujoco
 
+    from rthm_mj.tower import mj_timers
     from rthm_mj.virtual_test import make_physical, make_tower
 
     phys = make_physical(cfg, make_tower(cfg, cfg.tower, with_loading=True), noisy=False)
@@ -41,12 +43,16 @@ def physics_exchange_s(cfg, repeats: int, n: int = 2000) -> float:
     m, d = phys.model, phys.data
     m.opt.disableflags |= phys.substep_disableflags  # as PhysicalSubstructure.advance does over the substeps
     blocks = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for k in range(n):
-            d.ctrl[0] = 1.0 + 0.1 * math.sin(0.05 * k)
-            mujoco.mj_step(m, d, phys.n_substeps)
-        blocks.append((time.perf_counter() - t0) / n)
+    clock = mj_timers.pause()  # and with MuJoCo's stage timers paused, as it pauses them
+    try:
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            for k in range(n):
+                d.ctrl[0] = 1.0 + 0.1 * math.sin(0.05 * k)
+                mujoco.mj_step(m, d, phys.n_substeps)
+            blocks.append((time.perf_counter() - t0) / n)
+    finally:
+        mj_timers.resume(clock)
     return statistics.median(blocks)
 
 

@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 
 from rthm_mj.errors import ConfigError, RthmError
-from rthm_mj.tower import names
+from rthm_mj.tower import mj_timers, names
 from rthm_mj.tower.build import TowerModel
 from rthm_mj.tower.modal import linearise
 from rthm_mj.tower.stepped import stepped_model
@@ -262,7 +262,8 @@ class PhysicalSubstructure:
         substeps skip them (mjDSBL_SENSOR: nothing in the dynamics reads a sensor, the state is bit-identical;
         tests/test_physical_speed.py); this and the single call save ~15 % of the physics time. A model in which
         no constraint can arise (the tower: no contact, limit, friction loss or equality) skips the constraint
-        stage too (mjDSBL_CONSTRAINT; bit-identical, ~7 % of a step)."""
+        stage too (mjDSBL_CONSTRAINT; bit-identical, ~7 % of a step). MuJoCo's stage timers are paused over
+        the exchange (``rthm_mj.tower.mj_timers``: bit-identical, ~18 % of the physics)."""
         self._physics()
         self._sample()
 
@@ -272,11 +273,14 @@ class PhysicalSubstructure:
         opt = m.opt
         flags = opt.disableflags
         opt.disableflags = flags | self._skip
+        clock = mj_timers.pause()  # MuJoCo's stage timers: ~18 % of the rig's steps, read by nothing
         try:
             mujoco.mj_step(m, d, self.n_substeps)
+            opt.disableflags = flags
+            mujoco.mj_forward(m, d)
         finally:
             opt.disableflags = flags
-        mujoco.mj_forward(m, d)
+            mj_timers.resume(clock)
 
     def drive(self, commands) -> np.ndarray:
         """Open loop: each of ``commands`` (motor force, model scale, N) held over one exchange, as

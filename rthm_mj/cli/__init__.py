@@ -26,6 +26,9 @@ from rthm_mj.exitcodes import (
     sigterm_as_interrupt,
 )
 
+#: the environment variables that cap the BLAS libraries' threads (numpy's and scipy's OpenBLAS; MKL builds)
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
 # Order shown in ``rthm --help``; each is a module rthm_mj/cli/<name>.py.
 SUBCOMMANDS = (
     "run",
@@ -88,6 +91,12 @@ def main(argv: list[str] | None = None) -> int:
     # no command renders with MuJoCo: its import then skips loading an OpenGL backend (GLFW, ~40 ms a process,
     # the sweep's and the table's spawned workers too, which inherit it); a value the user set is kept
     os.environ.setdefault("MUJOCO_GL", "disable")
+    # every matrix here is small: BLAS threads never help, and OpenBLAS's threads busy-wait after a call, on the
+    # core of the table's or the sweep's other worker (``rthm table --no-oracle`` on 2 cores, 3 interleaved pairs:
+    # 15.64 -> 15.19 s median, CPU 29.3 -> 28.2 s; the same numbers bit for bit). Read when numpy loads, which no
+    # command has done yet; the workers inherit it; a value the user set is kept
+    for name in BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(name, "1")
     _Parser._json_argv = "--json" in argv
     try:
         args = build_parser().parse_args(argv)

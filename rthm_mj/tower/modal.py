@@ -21,7 +21,7 @@ import numpy as np
 import scipy.linalg
 
 from rthm_mj.errors import RthmError
-from rthm_mj.tower import names
+from rthm_mj.tower import mj_timers, names
 
 
 @dataclass(frozen=True)
@@ -232,10 +232,14 @@ def free_decay(
     n = int(math.ceil(periods / (f[0] * dt)))
     t = np.empty(n)
     x = np.empty(n)
-    for k in range(n):
-        mujoco.mj_step(model, data)  # site_xpos is from the forward pass at the start of this step
-        t[k] = data.time - dt
-        x[k] = data.site_xpos[site, axis] - x0
+    clock = mj_timers.pause()
+    try:
+        for k in range(n):
+            mujoco.mj_step(model, data)  # site_xpos is from the forward pass at the start of this step
+            t[k] = data.time - dt
+            x[k] = data.site_xpos[site, axis] - x0
+    finally:
+        mj_timers.resume(clock)
     if not np.all(np.isfinite(x)):
         raise RthmError("free decay diverged (non-finite tower-top displacement)")
     tc = _crossing_times(t, x)
