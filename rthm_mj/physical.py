@@ -273,7 +273,7 @@ class PhysicalSubstructure:
         opt = m.opt
         flags = opt.disableflags
         opt.disableflags = flags | self._skip
-        clock = mj_timers.pause()  # MuJoCo's stage timers: ~18 % of the rig's steps, read by nothing
+        clock = mj_timers.pause()  # MuJoCo's stage timers: 18 % of the rig's steps, read by nothing
         try:
             mujoco.mj_step(m, d, self.n_substeps)
             opt.disableflags = flags

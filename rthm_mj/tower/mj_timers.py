@@ -2,8 +2,9 @@
 
 MuJoCo times each stage of ``mj_step`` (``mjData.timer``) through its global callback ``mjcb_time``, and its
 Python bindings install a steady-clock callback for it at import. Every physics step therefore reads the clock at
-the start and end of a dozen stages: on this project's rig (10 segments + the loading system, 20 steps an
-exchange) that was ~16 us of a 90 us exchange (``benchmarks/bench_floor.py``). Nothing in the dynamics reads a
+the start and end of each of its stages: on this project's rig (10 segments + the loading system, 20 steps an
+exchange) an exchange of MuJoCo's C step took 97.9 us with the clock and 80.2 us without it (one process,
+alternating blocks of 2000 exchanges). Nothing in the dynamics reads a
 timer (they only add up ``timer[i].duration``), so with the callback cleared the state is bit-identical and only
 ``duration`` stays 0 (``number`` still counts): ``tests/test_mj_timers.py`` holds both.
 
