@@ -150,6 +150,7 @@ class PhysicalSubstructure:
         # what the substeps skip: the sensors (read once, after the exchange) and, where none can arise, the
         # constraint stage
         self._skip = _NO_SENSOR | (_NO_CONSTRAINT if _unconstrained(m) else 0)
+        self._opt = m.opt  # the options' wrapper, kept (forming it costs ~1 us, every exchange reads the flags)
 
         # everything is read by name, once
         self._adr_disp = m.sensor(names.SENSOR_TOP_DISP).adr[0]  # x = fore-aft
@@ -269,17 +270,17 @@ class PhysicalSubstructure:
 
     def _physics(self) -> None:
         """The exchange's physics steps and forward pass (``advance`` without its sample)."""
-        m, d = self.model, self.data
-        opt = m.opt
+        m, d, opt = self.model, self.data, self._opt
         flags = opt.disableflags
-        opt.disableflags = flags | self._skip
         clock = mj_timers.pause()  # MuJoCo's stage timers: 18 % of the rig's steps, read by nothing
         try:
-            mujoco.mj_step(m, d, self.n_substeps)
-            opt.disableflags = flags
+            opt.disableflags = flags | self._skip
+            try:
+                mujoco.mj_step(m, d, self.n_substeps)
+            finally:
+                opt.disableflags = flags
             mujoco.mj_forward(m, d)
         finally:
-            opt.disableflags = flags
             mj_timers.resume(clock)
 
     def drive(self, commands) -> np.ndarray:
