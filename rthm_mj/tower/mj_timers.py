@@ -1,12 +1,13 @@
 """MuJoCo's stage timers, paused while this package steps a model.
 
 MuJoCo times each stage of ``mj_step`` (``mjData.timer``) through its global callback ``mjcb_time``, and its
-Python bindings install a steady-clock callback for it at import. Every physics step therefore reads the clock at
-the start and end of each of its stages: on this project's rig (10 segments + the loading system, 20 steps an
-exchange) an exchange of MuJoCo's C step took 97.9 us with the clock and 80.2 us without it (one process,
-alternating blocks of 2000 exchanges). Nothing in the dynamics reads a
-timer (they only add up ``timer[i].duration``), so with the callback cleared the state is bit-identical and only
-``duration`` stays 0 (``number`` still counts): ``tests/test_mj_timers.py`` holds both.
+Python bindings install a steady-clock callback for it (found set right after ``import mujoco``). Every physics
+step therefore reads the clock at the start and the end of each of its stages: on this project's rig (10
+segments + the loading system, 20 steps an exchange) an exchange of MuJoCo's C step took 97.9 us with the clock
+and 80.2 us without it (one process, alternating blocks of 2000 exchanges). Nothing in the dynamics reads a timer
+(the stages only add to ``timer[i].duration``), so with the callback cleared the state is bit-identical and only
+``duration`` stays 0 (``number`` still counts): ``tests/test_mj_timers.py`` holds both. The bindings'
+``mujoco.set_mjcb_time(None)`` does not clear it in 4.0.1 (the durations kept growing), hence the pointer itself.
 
 ``pause()`` clears the callback and returns what was installed; ``resume(saved)`` puts it back. The rig pauses
 around each exchange's steps only, so a user's own MuJoCo work in the same process keeps its timers. The pointer
