@@ -51,9 +51,6 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     os.sched_setaffinity(0, {args.cpu})
 
-    import glob
-
-    import mujoco
     import numba
     import numpy as np
 
@@ -61,7 +58,9 @@ def main(argv=None) -> int:
     from rthm_mj.tower import mj_timers
     from rthm_mj.virtual_test import make_physical, make_tower
 
-    lib = ctypes.CDLL(sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")))[0])
+    lib = mj_timers.library()
+    if lib is None:
+        raise SystemExit("the MuJoCo library was not found in the mujoco package")
     c_step, c_forward = lib.mj_step, lib.mj_forward
     for fn in (c_step, c_forward):
         fn.argtypes, fn.restype = [ctypes.c_void_p, ctypes.c_void_p], None

@@ -27,16 +27,28 @@ import mujoco
 _LIBRARY_PATTERNS = ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
 
 
-def _callback_slot() -> ctypes.c_void_p | None:
-    """The ``mjcb_time`` global of the loaded MuJoCo library as a ctypes pointer, or None where it is not found."""
+def library() -> ctypes.CDLL | None:
+    """The MuJoCo library the bindings loaded (``dlopen`` of its path returns that copy), or None where no file of
+    the known names is found in the mujoco package."""
     folder = os.path.dirname(os.path.abspath(mujoco.__file__))
     for pattern in _LIBRARY_PATTERNS:
         for path in sorted(glob.glob(os.path.join(folder, pattern))):
             try:
-                return ctypes.c_void_p.in_dll(ctypes.CDLL(path), "mjcb_time")
-            except (OSError, ValueError):
+                return ctypes.CDLL(path)
+            except OSError:
                 continue
     return None
+
+
+def _callback_slot() -> ctypes.c_void_p | None:
+    """The ``mjcb_time`` global of the loaded MuJoCo library as a ctypes pointer, or None where it is not found."""
+    lib = library()
+    if lib is None:
+        return None
+    try:
+        return ctypes.c_void_p.in_dll(lib, "mjcb_time")
+    except ValueError:
+        return None
 
 
 _SLOT = _callback_slot()
